@@ -1,7 +1,9 @@
 """The planning exception tree (drawn in ``planning/__init__``)."""
 
+from api_schemas.errors import ThermoplanError
 
-class PlanningError(Exception):
+
+class PlanningError(ThermoplanError):
     """Base of every error raised by ``planning``."""
 
 

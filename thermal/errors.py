@@ -1,7 +1,9 @@
 """The thermal exception tree (drawn in ``thermal/__init__``)."""
 
+from api_schemas.errors import ThermoplanError
 
-class ThermalError(Exception):
+
+class ThermalError(ThermoplanError):
     """Base of every error raised by ``thermal``."""
 
 

@@ -9,20 +9,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from service.errors import JobCancelled, JobInputError
 from service.store import ArtifactRecord, JobStore
 
 if TYPE_CHECKING:
     from service.settings import Settings
 
 __all__ = ["JobCancelled", "JobContext", "JobInputError"]
-
-
-class JobCancelled(Exception):
-    """Raised inside a job at its next progress report after a cancel was requested."""
-
-
-class JobInputError(Exception):
-    """The job's inputs (a referenced part, cell or thermogram) cannot be used."""
 
 
 @dataclass

@@ -1,0 +1,29 @@
+"""The service's exception subtree (under ``api_schemas.errors.ThermoplanError``).
+
+    ServiceError
+    ├── JobInputError     a job's inputs (a referenced part, cell, job, thermogram) are unusable
+    ├── JobCancelled      raised inside a job at its next progress report after a cancel
+    └── RobotAdapterError a robot adapter refused a trajectory or stopped the stream
+"""
+
+from __future__ import annotations
+
+from api_schemas.errors import ThermoplanError
+
+__all__ = ["JobCancelled", "JobInputError", "RobotAdapterError", "ServiceError"]
+
+
+class ServiceError(ThermoplanError):
+    """Base of every error raised by ``service``."""
+
+
+class JobInputError(ServiceError):
+    """The job's inputs (a referenced part, cell, job or thermogram) cannot be used."""
+
+
+class JobCancelled(ServiceError):
+    """Raised inside a job at its next progress report after a cancel was requested."""
+
+
+class RobotAdapterError(ServiceError):
+    """A robot adapter refused a trajectory (limits) or stopped the stream (safety stop)."""
