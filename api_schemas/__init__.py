@@ -1,12 +1,18 @@
-"""Pydantic models of every request, result and error of thermoplan.
+"""Pydantic models of every request, result and error of thermoplan (the OpenAPI contract).
 
-No logic and no heavy imports live here: the planning and thermal libraries and the
-service all speak these types at their edges. One module per resource or stage:
+No logic and no heavy imports live here: the planning and thermal libraries and the service all
+speak these types at their edges, and each stage takes its pydantic options model directly (the
+model is the options object: one default and one reason per field). One module per stage or
+resource:
 
-- ``common``   poses, vectors and the RFC 9457 problem document
-- one module per stage (``parts``, ``coverage``, ``motion``, ``thermal``, ``analysis``, ``jobs``)
+- ``common``     poses and the RFC 9457 problem document
+- ``errors``     ``ThermoplanError``, the root of every layer's exception tree
+- ``parts``, ``robot``, ``resources``   parts, cells, stored resources
+- ``coverage``, ``motion``, ``inspection``, ``thermal``, ``analysis``   stage options and results
+- ``kinds``      one module per job kind (``REQUEST`` and ``RESULT``); ``jobs`` the job resource
 """
 
 from api_schemas.common import Pose, Problem
+from api_schemas.errors import ThermoplanError
 
-__all__ = ["Pose", "Problem"]
+__all__ = ["Pose", "Problem", "ThermoplanError"]

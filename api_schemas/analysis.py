@@ -113,6 +113,8 @@ class ThicknessSummaryModel(Frozen):
 class AnalysisResultModel(Frozen):
     """Summary of an analysis (the arrays are artifacts: phase.npy, thickness_m.npy)."""
 
+    kind: Literal["analysis"] = "analysis"
+
     shape: tuple[int, int] = Field(description="Image size (h, w) in pixels.")
     frame_rate_hz: float
     cold_frames_used: int

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 from pydantic import Field, model_validator
@@ -10,12 +11,14 @@ from api_schemas.common import Frozen, Pose
 
 __all__ = [
     "CameraModel",
+    "CandidateOptionsModel",
     "CoverageOptionsModel",
     "CoverageResultModel",
     "CoverageStatsModel",
     "EmissivityModelSpec",
     "PlacementOptionsModel",
     "ViewpointModel",
+    "VisibilityOptionsModel",
 ]
 
 
@@ -60,31 +63,98 @@ class EmissivityModelSpec(Frozen):
         return self
 
 
-class CoverageOptionsModel(Frozen):
-    """Options of the view-planning stage (every default is the library's default)."""
+class CandidateOptionsModel(Frozen):
+    """How many candidate views to generate and which variants (``generate_candidates``)."""
 
-    camera: CameraModel = Field(default_factory=CameraModel, description="Camera model.")
-    emissivity: EmissivityModelSpec = Field(
-        default_factory=EmissivityModelSpec, description="Directional emissivity model."
-    )
+    # 400 surface samples put one sample per ~8 cm^2 of the 0.32 m^2 demo frame, well below
+    # the ~0.15 m^2 a single view covers, so the useful views are well represented.
     n_samples: int = Field(
-        default=400, ge=1, le=20000, description="Surface samples for candidates."
+        default=400, ge=1, le=20000, description="Surface samples the candidates aim at."
     )
-    tilts_deg: list[float] = Field(
-        default=[0.0, 20.0, 40.0], description="Tilts of the view axis from the normal (deg, < 90)."
+    # Head-on, 20 and 40 deg: for seeing round tubes and into corners, and for reaching views
+    # the head-on pose cannot (on the demo frame the mean-emissivity ceiling rises 0.817 -> 0.821).
+    tilts_rad: tuple[float, ...] = Field(
+        default=(0.0, math.radians(20.0), math.radians(40.0)),
+        min_length=1,
+        description="Tilts of the view axis away from the surface normal, rad, each in [0, pi/2).",
     )
+    # The quadrants of the tangent plane.
     n_tilt_azimuths: int = Field(default=4, ge=1, description="Azimuths per non-zero tilt.")
-    rolls_deg: list[float] = Field(
-        default=[0.0, 90.0], description="Rolls about the view axis (deg)."
+    # The image footprint is not square and the wrist reaches some rolls only; 0 and 90 deg
+    # cover both frustum orientations.
+    rolls_rad: tuple[float, ...] = Field(
+        default=(0.0, math.pi / 2), min_length=1, description="Rolls about the view axis, rad."
     )
     standoff_scale: float = Field(
         default=1.0, gt=0, description="Candidate standoff as a fraction of the ideal standoff."
     )
-    max_incidence_deg: float = Field(
-        default=50.0, gt=0, le=90, description="Largest incidence angle counted as seen (deg)."
+
+    @model_validator(mode="after")
+    def _tilts_in_range(self) -> CandidateOptionsModel:
+        if any(not 0.0 <= t < math.pi / 2 for t in self.tilts_rad):
+            raise ValueError(f"tilts_rad {list(self.tilts_rad)}: each must be in [0, pi/2)")
+        return self
+
+
+class VisibilityOptionsModel(Frozen):
+    """Tolerances and limits of the visibility test (``compute_visibility``)."""
+
+    # Beyond 50 deg the paper's fit is below 0.64 (25 % under the normal value) and the pixel
+    # footprint is stretched > 1.55x, so a defect's phase contrast is unreliable. On the demo
+    # frame this limit also makes the paper's pair of targets (85 % seen, mean 0.82) attainable:
+    # faces seen only at grazing angles no longer count (at 75 deg the mean tops out at 0.813).
+    max_incidence_rad: float = Field(
+        default=math.radians(50.0),
+        gt=0,
+        le=math.pi / 2,
+        description="Largest incidence angle counted as seen, rad.",
     )
     min_relative_irradiance: float = Field(
-        default=0.0, ge=0, description="Lamp irradiance a seen point needs (0 = no lamp test)."
+        default=0.0,
+        ge=0,
+        description="Lamp irradiance a seen point needs relative to the spot centre "
+        "(0 = no lamp test; e.g. 0.3 keeps the lamp's useful footprint).",
+    )
+    # The occlusion segment stops this far before the point, so the target triangle itself
+    # (and float32 rounding at ~1e-7 of the scene size) never counts as an occluder.
+    occlusion_rel_tol: float = Field(
+        default=1e-4, ge=0, description="Occlusion segment shortening, relative."
+    )
+    occlusion_abs_tol_m: float = Field(
+        default=2e-4, ge=0, description="Occlusion segment shortening, m."
+    )
+    # Large batches amortise the Python call; memory stays < ~100 MB.
+    chunk_size: int = Field(
+        default=64, ge=1, description="Poses per embree call on the NumPy reference path."
+    )
+    keep_rays: bool = Field(
+        default=False,
+        description="Keep the cast rays on the result (benchmarks replay them; ~60 B per ray).",
+    )
+    use_compiled: bool = Field(
+        default=True,
+        description="Fused numba kernel for the per-point tests (the NumPy path is the reference).",
+    )
+    # Measured on the demo frame (4.1 M rays), raw embree time / in-pipeline ray time: 0.97 at
+    # 32 k rays per call, 0.98 at 128 k, 1.00 at 512 k and 2 M; 512 k costs ~23 MB of buffers.
+    ray_buffer: int = Field(
+        default=1 << 19, ge=1, description="Rays per embree call on the compiled path."
+    )
+
+
+class CoverageOptionsModel(Frozen):
+    """Everything ``plan_coverage`` can be told; each default with its reason."""
+
+    camera: CameraModel = Field(default_factory=CameraModel, description="Camera model.")
+    # The paper's fit of the paint (see planning.emissivity.cosine for the reading).
+    emissivity: EmissivityModelSpec = Field(
+        default_factory=EmissivityModelSpec, description="Directional emissivity model."
+    )
+    candidates: CandidateOptionsModel = Field(
+        default_factory=CandidateOptionsModel, description="Candidate poses."
+    )
+    visibility: VisibilityOptionsModel = Field(
+        default_factory=VisibilityOptionsModel, description="Visibility test."
     )
     target_coverage: float = Field(
         default=0.85, gt=0, le=1, description="Area fraction to cover (paper: 0.85)."
@@ -95,26 +165,48 @@ class CoverageOptionsModel(Frozen):
         le=1,
         description="Area-weighted mean emissivity to reach (paper: 0.82).",
     )
+    # A view adding < 0.03 % of the area-weighted emission is not worth a stop; on the demo
+    # frame (75 deg incidence limit) this lifted the greedy mean emissivity from 0.805 to 0.812.
     min_gain_fraction: float = Field(
         default=3e-4,
         ge=0,
         description="Greedy stops when a view adds less than this fraction of the area-weighted emission.",
     )
+    # Paper scale: with a 0.44 x 0.36 m field of view the frame needs a few dozen views.
     max_viewpoints: int = Field(default=80, ge=1, description="Greedy stops at this many views.")
     improve: bool = Field(
-        default=True, description="Run the set-cover improvement after the greedy."
+        default=True, description="Run the thresholded set-cover improvement after the greedy."
     )
+    # A view covers a face when it reaches 95 % of the best emissivity any candidate gives it.
     quality_rel: float = Field(
         default=0.95,
         gt=0,
         le=1,
         description="A view covers a face if it reaches this fraction of the face's best emissivity (capped by the quality level).",
     )
+    # Patches of ~3 cm (and one normal bin) make the cover LP small enough for HiGHS to bound
+    # in about a second; a patch counts as covered when half of its area is.
+    patch_size_m: float = Field(
+        default=0.03, gt=0, description="Face-patch size of the set-cover proxy, m."
+    )
+    patch_min_fraction: float = Field(
+        default=0.5, gt=0, le=1, description="Covered area fraction that covers a patch."
+    )
+    # The merged cover problems of the demo frame have ~2-4 k columns; HiGHS solves or bounds
+    # them within the time limit. Larger ones go to greedy + local search.
     exact_max_sets: int = Field(
         default=6000, ge=1, description="Largest merged problem solved exactly (columns)."
     )
+    exact_max_nnz: int = Field(
+        default=4_000_000, ge=1, description="Largest merged problem solved exactly (non-zeros)."
+    )
+    # Per MILP; keeps the whole stage under a minute.
     time_limit_s: float = Field(
-        default=15.0, gt=0, description="Time limit of the MILP / local search (s)."
+        default=15.0, gt=0, description="Time limit of the MILP / local search, s."
+    )
+    # The fixture post hides the bottom-bracket faces it touches.
+    cell_occluders: bool = Field(
+        default=True, description="The cell's table, fixture and keep-outs block lines of sight."
     )
     seed: int = Field(default=0, description="Seed of every random choice.")
 
@@ -129,6 +221,12 @@ class ViewpointModel(Frozen):
     seen_face_count: int = Field(ge=0, description="Number of faces this view sees.")
     mean_emissivity: float = Field(
         description="Area-weighted mean emissivity of the faces it sees."
+    )
+    seen_faces: list[int] | None = Field(
+        default=None, description="Indices of the faces it sees; omitted when large."
+    )
+    face_emissivity: list[float] | None = Field(
+        default=None, description="Emissivity of each seen face from this pose; with seen_faces."
     )
 
 
@@ -156,9 +254,6 @@ class CoverageStatsModel(Frozen):
     )
     solver: str = Field(description="Solver of the final selection.")
     solver_status: str = Field(description="Status reported by the solver.")
-    quality_emissivity: float = Field(
-        description="Quality level used by the thresholded set cover."
-    )
     target_coverage_effective: float = Field(
         description="Coverage both selections were held to (the target, or what the greedy reached)."
     )
@@ -180,6 +275,8 @@ class CoverageStatsModel(Frozen):
 class CoverageResultModel(Frozen):
     """The selected views and the emission map they give."""
 
+    kind: Literal["coverage"] = "coverage"
+
     area_coverage: float = Field(description="Seen area / total area (fraction).")
     mean_emissivity: float = Field(
         description="Area-weighted mean best emissivity over seen faces."
@@ -198,17 +295,34 @@ class CoverageResultModel(Frozen):
     stats: CoverageStatsModel = Field(description="Counters and timings.")
 
 
-class PlacementOptionsModel(Frozen):
-    """Options of the part-placement search."""
+def _cheap_coverage() -> CoverageOptionsModel:
+    # A fifth of the candidates, no set-cover improvement: placements are compared with the
+    # greedy only, the chosen one is planned in full afterwards.
+    return CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=80), improve=False)
 
-    n_positions: int = Field(default=3, ge=1, description="Positions sampled along the table.")
-    yaws_deg: list[float] = Field(
-        default=[0.0, 90.0, 180.0, 270.0], description="Yaws tried (deg)."
+
+class PlacementOptionsModel(Frozen):
+    """Which part placements the placement search tries and how cheaply it plans each."""
+
+    offsets_m: tuple[float, ...] = Field(
+        default=(-0.15, 0.0, 0.15),
+        min_length=1,
+        description="Offsets of the part along world x (towards/away from A1), m.",
+    )
+    yaws_rad: tuple[float, ...] = Field(
+        default=(0.0, math.pi / 2, math.pi, 3 * math.pi / 2),
+        min_length=1,
+        description="Yaws about world z tried, rad.",
     )
     flips: bool = Field(
-        default=True, description="Also try the part flipped (rolled 180 deg about x)."
+        default=True, description="Also try the part upside down (180 deg about its x axis)."
     )
-    n_samples: int = Field(
-        default=120, ge=1, description="Candidate samples per placement (cheap plan)."
+    coverage: CoverageOptionsModel = Field(
+        default_factory=_cheap_coverage, description="The cheap coverage plan of each placement."
     )
-    seed: int = Field(default=0, description="Seed.")
+    # One view costs as much as 0.4 % coverage (a view is a full thermography cycle of ~30 s).
+    view_cost: float = Field(default=0.004, ge=0, description="Score lost per view.")
+    # One second of estimated joint travel costs 0.2 % coverage.
+    travel_cost_per_s: float = Field(
+        default=0.002, ge=0, description="Score lost per second of estimated travel."
+    )

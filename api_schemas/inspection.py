@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from api_schemas.common import Frozen
@@ -49,6 +51,8 @@ class RefinementModel(Frozen):
 
 class InspectionPlanModel(Frozen):
     """A complete inspection programme: which views, in which order, how the robot moves."""
+
+    kind: Literal["inspection"] = "inspection"
 
     part: str = Field(description="Name of the inspected part.")
     coverage: CoverageResultModel = Field(description="Selected views and the emission map.")

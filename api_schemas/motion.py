@@ -7,9 +7,10 @@ separately as CSV (``thermoplan motion --csv``, ``MotionPlan.write_csv``).
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from api_schemas.common import Frozen, Pose
 
@@ -25,45 +26,79 @@ __all__ = [
 
 
 class DwellModel(Frozen):
-    """Stationary time at each viewpoint (defaults: the paper's measured sequence)."""
+    """Stationary time at each viewpoint, s (defaults: the paper's measured sequence).
+
+    The paper (Applied Optics 57(18), D123) records 40 cold frames at 40 Hz (1 s) before the
+    lamp fires, a 5 s pulse and 20 s of cooling. ``settle_s`` is an optional wait after arrival
+    (0: ruckig ends every leg with zero jerk, acceleration and velocity, and the paper reports
+    no settling wait).
+    """
 
     cold_frames_s: float = Field(
-        default=1.0, ge=0, description="Cold frames before the pulse, s (40 frames at 40 Hz)."
+        default=1.0,
+        ge=0,
+        allow_inf_nan=False,
+        description="Cold frames before the pulse, s (40 frames at 40 Hz).",
     )
-    pulse_s: float = Field(default=5.0, ge=0, description="Lamp pulse, s.")
-    cooling_s: float = Field(default=20.0, ge=0, description="Recorded cooling after the pulse, s.")
+    pulse_s: float = Field(default=5.0, ge=0, allow_inf_nan=False, description="Lamp pulse, s.")
+    cooling_s: float = Field(
+        default=20.0, ge=0, allow_inf_nan=False, description="Recorded cooling after the pulse, s."
+    )
     settle_s: float = Field(
-        default=0.0, ge=0, description="Extra wait after arrival before the cold frames, s."
+        default=0.0,
+        ge=0,
+        allow_inf_nan=False,
+        description="Extra wait after arrival before the cold frames, s.",
     )
 
 
 class TransitionOptionsModel(Frozen):
-    """RRT-Connect transition planning (``planning.motion.MotionOptions``)."""
+    """RRT-Connect transition planning (``planning.motion.plan_transition``).
 
+    Resolutions are metres of worst-case tool travel: a joint step dq counts as
+    ``sum_i r_i |dq_i|`` with the per-joint lever arms r (m/rad) of
+    ``planning.motion.joint_lever_arms`` (the farthest tool point from each axis). For the
+    KR 16-2 with the thermography tool r = (2.03, 1.78, 1.07, 0.36, 0.36, 0.21) m/rad, so the
+    10 mm dense re-check step is 4.9 mrad of A1 alone, or 47 mrad of A6 alone; test doubles
+    without kinematics get r = 1 m/rad (resolutions in radians). Why 10 mm: every checked
+    configuration keeps the cell's clearance margin (10 mm in the default cell); any
+    configuration on a straight segment lies within half a step (5 mm of tool travel) of a
+    checked one, so the whole path keeps >= 5 mm from every obstacle.
+    """
+
+    # The benchmark target is >= 99 % success within 2 s.
     time_limit_s: float = Field(
         default=2.0, gt=0, description="Budget of one RRT-Connect query, s."
     )
+    # 3x coarser than the re-check, which still rejects few planned paths because the
+    # clearance margin absorbs what the coarse check misses.
     resolution_m: float = Field(
         default=0.03,
         gt=0,
-        description="Motion-validation step while planning, m of worst-case tool travel (joint steps weighted by per-joint lever arms, ~2.0/1.8/1.1/0.36/0.36/0.21 m/rad on the KR 16-2).",
+        description="Motion-validation step while planning (OMPL's longest valid segment), m of "
+        "worst-case tool travel.",
     )
     recheck_resolution_m: float = Field(
         default=0.01,
         gt=0,
-        description="Step of the dense re-validation of the final path, m of worst-case tool travel (10 mm = 4.9 mrad of A1, 47 mrad of A6).",
+        description="Step of the dense re-validation of the final path, m of worst-case tool "
+        "travel (10 mm = 4.9 mrad of A1, 47 mrad of A6); at most resolution_m.",
     )
     range_m: float | None = Field(
         default=None,
         gt=0,
-        description="RRT-Connect extension range in the lever-arm-scaled joint space, m; null = OMPL default (0.2 x space extent).",
+        description="RRT-Connect extension range in the lever-arm-scaled joint space, m; null = "
+        "OMPL default (0.2 x space extent).",
     )
+    # A round count, not a wall-time budget, so that the result does not depend on the load.
     simplify_rounds: int = Field(
         default=5, ge=0, description="Rounds of vertex reduction + partial shortcutting."
     )
+    # More = shorter paths, slower simplification; 30 is plenty for RRT-Connect's few edges.
     simplify_states: int = Field(
         default=30, ge=2, description="States the raw path is resampled to before shortcutting."
     )
+    # Most transitions between nearby viewpoints are free, and a line is the shortest path.
     try_straight_line: bool = Field(
         default=True, description="Check the straight joint-space line before planning."
     )
@@ -72,36 +107,53 @@ class TransitionOptionsModel(Frozen):
         description="Plan once more at the re-check resolution when the dense re-check fails.",
     )
 
+    @model_validator(mode="after")
+    def _recheck_finer(self) -> TransitionOptionsModel:
+        if self.recheck_resolution_m > self.resolution_m:
+            raise ValueError(
+                f"recheck_resolution_m = {self.recheck_resolution_m} must be <= resolution_m = "
+                f"{self.resolution_m}"
+            )
+        return self
+
 
 class TimingOptionsModel(Frozen):
-    """ruckig time parameterisation (``planning.timing.TimingOptions``)."""
+    """ruckig time parameterisation (``planning.timing.time_parameterise``)."""
 
+    # Like the KUKA override: the same path run 1/o slower.
     speed_override: float = Field(
         default=1.0,
         gt=0,
         le=1,
         description="Fraction of the robot limits: velocity x o, acceleration x o^2, jerk x o^3.",
     )
+    # False stops at every via point: the conservative programme that stays exactly on the
+    # checked polyline.
     pass_through: bool = Field(
         default=True, description="Keep moving through via points where the re-check allows."
     )
+    # 0.5 leaves room for ruckig to turn the corner without long detours.
     via_speed_fraction: float = Field(
         default=0.5,
         gt=0,
         le=1,
         description="Via-point speed as a fraction of what limits and segment lengths allow.",
     )
+    # Turning a ~120 deg corner at speed sweeps far from both checked lines.
     max_corner_angle_rad: float = Field(
         default=2.0,
         ge=0,
-        le=3.141592653589793,
+        le=math.pi,
         description="Sharper corners (joint-space angle, rad) always stop.",
     )
+    # 5 mrad is <= 10 mm of tool travel on the KR 16-2 at its slowest-weighted joints (A1
+    # lever arm ~2 m/rad), like TransitionOptionsModel.recheck_resolution_m.
     recheck_resolution_rad: float = Field(
         default=0.005,
         gt=0,
         description="Joint-space step at which blended segments are re-checked, rad.",
     )
+    # Phase-synchronised ruckig profiles are straight to rounding (~1e-12).
     line_tolerance_rad: float = Field(
         default=1e-6,
         gt=0,
@@ -110,17 +162,22 @@ class TimingOptionsModel(Frozen):
 
 
 class MotionOptionsModel(Frozen):
-    """Every option of the motion stage (``planning.motion.MotionPlanOptions``)."""
+    """Every option of the motion stage (``planning.motion.plan_motion``)."""
 
+    # One seed for the GTSP heuristic and OMPL (leg k reseeds OMPL with seed + k).
     seed: int = Field(
         default=0, ge=0, lt=2**31, description="Seed of the sequencing heuristic and of OMPL."
     )
+    # G1's heuristic is near-optimal for tens of viewpoints well within 5 s.
     sequencing_time_limit_s: float = Field(
         default=5.0, gt=0, description="Budget of the GTSP sequencing, s."
     )
+    # Needs a coverage re-check (the pipeline wires one in); on the demo it gains 0.5 % of
+    # the motion time for ~6 s of planning, so it is off until asked for.
     refine_viewpoints: bool = Field(
         default=False, description="Run the local path optimisation of the viewpoints."
     )
+    # "skip": one awkward pose does not lose the whole programme.
     on_failure: Literal["skip", "raise"] = Field(
         default="skip",
         description="A viewpoint no branch of which can be reached: skip it (reported) or fail.",
@@ -163,6 +220,8 @@ class LegFailureModel(Frozen):
 
 class MotionPlanModel(Frozen):
     """Result of the motion stage: the robot program's order, paths, timing and cycle time."""
+
+    kind: Literal["motion"] = "motion"
 
     cycle_time_s: float = Field(description="Total cycle time = motion_time_s + dwell_time_s, s.")
     motion_time_s: float = Field(description="Time spent moving, s.")

@@ -8,10 +8,19 @@ from pydantic import Field
 
 from api_schemas.common import Frozen
 
-__all__ = ["DemoPartName", "PartInfo", "PartUploadMetadata"]
+__all__ = [
+    "DemoPartName",
+    "DemoPartRef",
+    "PartInfo",
+    "PartRef",
+    "PartUploadMetadata",
+    "StoredPartRef",
+]
 
 Units = Literal["m", "mm"]
 FileType = Literal["stl", "obj", "ply"]
+# The contract's list of built-in parts; planning.parts.DEMO_PARTS maps each name to its maker
+# (a test keeps the two equal).
 DemoPartName = Literal["bicycle-frame", "plate", "tube"]
 
 
@@ -54,3 +63,22 @@ class PartInfo(Frozen):
     sha256: str | None = Field(
         default=None, description="SHA-256 (hex) of the uploaded file bytes; null for demo parts."
     )
+
+
+class DemoPartRef(Frozen):
+    """One of the built-in demo parts."""
+
+    demo: DemoPartName = Field(
+        description="Built-in procedural part: bicycle-frame (CFRP frame), plate (0.3 x 0.2 m), tube."
+    )
+
+
+class StoredPartRef(Frozen):
+    """A part uploaded with ``POST /v1/parts``."""
+
+    part_id: str = Field(
+        pattern=r"^[0-9a-f]{64}$", description="sha256 (hex) of the uploaded mesh file."
+    )
+
+
+PartRef = DemoPartRef | StoredPartRef

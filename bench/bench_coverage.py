@@ -10,9 +10,10 @@ from __future__ import annotations
 import statistics
 import time
 
+from api_schemas.coverage import CoverageOptionsModel
 from planning.camera import Camera
 from planning.cell import build_cell
-from planning.coverage import CoverageOptions, CoverageResult, plan_coverage
+from planning.coverage import CoverageResult, plan_coverage
 from planning.parts import bicycle_frame
 from planning.robot import load_robot
 
@@ -27,7 +28,7 @@ def run() -> str:
     res: CoverageResult | None = None
     for _ in range(2):  # two repeats: one run is 15-50 s on a shared 2-core machine
         t0 = time.perf_counter()
-        res = plan_coverage(part, cell, Camera(), CoverageOptions())
+        res = plan_coverage(part, cell, Camera(), CoverageOptionsModel())
         times.append(time.perf_counter() - t0)
     assert res is not None
     s = res.stats

@@ -49,14 +49,15 @@ def _pairs(cell, rng: np.random.Generator, local: bool) -> list[tuple[np.ndarray
 
 
 def _run_set(cell, pairs) -> dict[str, float]:
+    from api_schemas.motion import TransitionOptionsModel
     from planning.errors import MotionError
-    from planning.motion import MotionOptions, plan_transition
+    from planning.motion import plan_transition
 
     times, checks, straight, ok = [], [], 0, 0
     for k, (a, b) in enumerate(pairs):
         t0 = time.perf_counter()
         try:
-            path = plan_transition(cell, a, b, MotionOptions(seed=k, time_limit_s=2.0))
+            path = plan_transition(cell, a, b, TransitionOptionsModel(time_limit_s=2.0), seed=k)
         except MotionError:
             times.append(time.perf_counter() - t0)
             continue

@@ -28,38 +28,41 @@ import time
 import numpy as np
 import trimesh
 
+from api_schemas.coverage import CoverageOptionsModel, VisibilityOptionsModel
 from bench.timing_utils import median_time
 from planning.camera import Camera
 from planning.cell import build_cell
-from planning.coverage import CoverageOptions
 from planning.coverage.plan import cell_occluders
+from planning.emissivity import emissivity_from_schema
 from planning.parts import bicycle_frame
 from planning.robot import load_robot
 from planning.viewpoints import generate_candidates
 from planning.viewpoints.reachability import filter_reachable
-from planning.visibility import OcclusionScene, VisibilityOptions, compute_visibility
+from planning.visibility import OcclusionScene, compute_visibility
 
 _REPEATS = 7
 
 
-def _workload() -> tuple[trimesh.Trimesh, np.ndarray, Camera, OcclusionScene, int, CoverageOptions]:
+def _workload() -> tuple[
+    trimesh.Trimesh, np.ndarray, Camera, OcclusionScene, int, CoverageOptionsModel
+]:
     """World mesh, reachable candidate poses, camera, scene with occluders (as plan_coverage)."""
     part = bicycle_frame()
     cell = build_cell(load_robot("kr16_2"), part)
-    options, cam = CoverageOptions(), Camera()
+    options, cam = CoverageOptionsModel(), Camera()
     mesh = cell.world_mesh_of_part()
     scene = OcclusionScene(mesh, cell_occluders(cell) if options.cell_occluders else ())
-    cands = generate_candidates(mesh, cam, options.candidates)
+    cands = generate_candidates(mesh, cam, options.candidates, seed=options.seed)
     kept, _, _ = filter_reachable(cands, cell, scene, None)
     return mesh, kept.poses, cam, scene, len(cands), options
 
 
 def run() -> str:
     mesh, poses, cam, scene, n_cands, options = _workload()
-    model = options.emissivity
+    model = emissivity_from_schema(options.emissivity)
     vopts = options.visibility
     vis = compute_visibility(
-        mesh, poses, cam, model, scene=scene, options=VisibilityOptions(keep_rays=True)
+        mesh, poses, cam, model, scene=scene, options=VisibilityOptionsModel(keep_rays=True)
     )
     assert vis.rays is not None
     o, d, n = vis.rays

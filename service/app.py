@@ -17,6 +17,7 @@ from service.problems import install_problem_handlers
 from service.routers import artifacts, cells, jobs, parts, system, thermograms
 from service.settings import Settings
 from service.store import JobStore, open_store
+from service.store.blobs import BlobStore
 
 __all__ = ["create_app"]
 
@@ -62,6 +63,7 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
     metrics = Metrics(store.count_jobs_by_state)
     app.state.settings = settings
     app.state.store = store
+    app.state.blobs = BlobStore(settings.data_dir)
     app.state.metrics = metrics
     app.state.key_cache = KeyCache(settings.key_cache_s)
     app.state.metrics_jobs_submitted = Counter(

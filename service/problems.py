@@ -4,26 +4,99 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from collections.abc import Mapping
+from dataclasses import dataclass
 from http import HTTPStatus
 from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
 
+from api_schemas.errors import ThermoplanError
+from planning.errors import (
+    CellError,
+    CoverageError,
+    MotionError,
+    PartError,
+    PlanningError,
+    RobotError,
+    SequencingError,
+    TimingError,
+)
+from service.errors import JobCancelled, JobInputError, RobotAdapterError
+from thermal.errors import AnalysisError, SimulationError, ThermalError, ThermogramError
+
 __all__ = [
     "PROBLEM_MEDIA_TYPE",
+    "PROBLEM_TYPES",
     "ApiError",
+    "ProblemType",
     "install_problem_handlers",
     "problem_bytes",
+    "problem_for",
     "problem_response",
 ]
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
 PROBLEM_BASE = "https://thermoplan.dev/problems/"
 log = logging.getLogger("thermoplan.api")
+
+
+@dataclass(frozen=True)
+class ProblemType:
+    """An RFC 9457 problem type: ``type`` URI slug, ``title`` and HTTP ``status``."""
+
+    slug: str
+    title: str
+    status: int
+
+
+# The one map from error classes to problems (jobs that fail and requests that are refused).
+# The most specific class in an exception's MRO wins; anything unlisted is a 500.
+PROBLEM_TYPES: dict[type[BaseException], ProblemType] = {
+    JobCancelled: ProblemType("cancelled", "Cancelled", 409),
+    JobInputError: ProblemType("job-input", "Job input rejected", 422),
+    RobotAdapterError: ProblemType("robot-stopped", "Robot execution refused or stopped", 503),
+    PartError: ProblemType("invalid-part", "Part mesh rejected", 422),
+    CellError: ProblemType("invalid-cell", "Cell cannot be built", 422),
+    RobotError: ProblemType("robot-model", "Robot model or kinematics failed", 422),
+    CoverageError: ProblemType("coverage-failed", "View planning failed", 422),
+    SequencingError: ProblemType("sequencing-failed", "Sequencing failed", 422),
+    MotionError: ProblemType("motion-failed", "Motion planning failed", 422),
+    TimingError: ProblemType("timing-failed", "Time parameterisation failed", 422),
+    PlanningError: ProblemType("planning-failed", "Planning failed", 422),
+    ThermogramError: ProblemType("invalid-thermogram", "Thermogram rejected", 422),
+    SimulationError: ProblemType("simulation-failed", "Simulation failed", 422),
+    AnalysisError: ProblemType("analysis-failed", "Analysis failed", 422),
+    ThermalError: ProblemType("thermal-failed", "Thermal computation failed", 422),
+    ValidationError: ProblemType("validation", "Validation failed", 422),
+    ThermoplanError: ProblemType("rejected", "Request could not be processed", 422),
+}
+_CRASH = ProblemType("job-crashed", "Job failed", 500)
+
+
+def problem_type_of(exc: BaseException) -> ProblemType:
+    """The problem type of ``exc``: its most specific class listed in ``PROBLEM_TYPES``."""
+    for cls in type(exc).__mro__:
+        if cls in PROBLEM_TYPES:
+            return PROBLEM_TYPES[cls]
+    return _CRASH
+
+
+def problem_for(exc: BaseException) -> dict[str, Any]:
+    """The problem document of ``exc`` (our own message; never a library's traceback)."""
+    kind = problem_type_of(exc)
+    detail = str(exc) if kind is not _CRASH else f"{type(exc).__name__}: {exc}"
+    return {
+        "type": PROBLEM_BASE + kind.slug,
+        "title": kind.title,
+        "status": kind.status,
+        "detail": detail,
+    }
 
 
 class ApiError(Exception):
@@ -108,8 +181,6 @@ def _jsonable_errors(errors: Any) -> list[dict[str, Any]]:
 
 def _allowed_methods(request: Request) -> list[str]:
     """Methods of *every* operation on the path (Starlette lists only the first route's)."""
-    import re
-
     app = request.app
     index = getattr(app.state, "allow_index", None)
     if index is None:
@@ -138,6 +209,17 @@ def install_problem_handlers(app: FastAPI) -> None:
             instance=request.url.path,
             errors=exc.errors,
             headers=exc.headers,
+        )
+
+    @app.exception_handler(ThermoplanError)
+    async def _domain_error(request: Request, exc: ThermoplanError) -> Response:
+        doc = problem_for(exc)
+        return problem_response(
+            doc["status"],
+            doc["detail"],
+            slug=doc["type"].removeprefix(PROBLEM_BASE),
+            title=doc["title"],
+            instance=request.url.path,
         )
 
     @app.exception_handler(StarletteHTTPException)

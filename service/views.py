@@ -13,22 +13,25 @@ __all__ = ["completed_event_payload", "job_etag", "job_model"]
 
 
 def job_model(rec: JobRecord) -> Job:
-    return Job(
-        id=rec.id,
-        kind=rec.kind,
-        state=JobState(rec.state),
-        done=rec.state in FINAL_STATES,
-        progress=JobProgress(**rec.progress),
-        request=rec.request,
-        result=rec.result,
-        error=Problem(**rec.error) if rec.error else None,
-        attempt=rec.attempt,
-        cancel_requested=rec.cancel_requested,
-        created_at=rec.created_at,
-        updated_at=rec.updated_at,
-        started_at=rec.started_at,
-        finished_at=rec.finished_at,
-        artifacts=list(rec.artifacts),
+    return Job.model_validate(
+        dict(
+            id=rec.id,
+            kind=rec.kind,
+            state=JobState(rec.state),
+            done=rec.state in FINAL_STATES,
+            progress=JobProgress(**rec.progress),
+            request=rec.request,
+            # results stored before results carried their kind validate all the same
+            result={"kind": rec.kind, **rec.result} if rec.result is not None else None,
+            error=Problem(**rec.error) if rec.error else None,
+            attempt=rec.attempt,
+            cancel_requested=rec.cancel_requested,
+            created_at=rec.created_at,
+            updated_at=rec.updated_at,
+            started_at=rec.started_at,
+            finished_at=rec.finished_at,
+            artifacts=list(rec.artifacts),
+        )
     )
 
 

@@ -9,20 +9,20 @@ lease owner and attempt (the fencing token), so a job never completes twice.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
-import shutil
 import socket
 import threading
 import traceback
 import uuid
 from typing import Any
 
-from pydantic import ValidationError
-
 from api_schemas.jobs import JobState
-from service.jobs.context import JobCancelled, JobContext, JobInputError
+from service.errors import JobCancelled
+from service.jobs.context import JobContext
 from service.jobs.registry import job_kinds
+from service.problems import problem_for, problem_type_of
 from service.settings import Settings
 from service.store import JobRecord, JobStore
 from service.views import completed_event_payload, job_model
@@ -31,22 +31,10 @@ from service.webhooks import WebhookSender
 __all__ = ["Worker", "default_worker_id"]
 
 log = logging.getLogger("thermoplan.worker")
-_PROBLEMS = "https://thermoplan.dev/problems/"
 
 
 def default_worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:6]}"
-
-
-def _problem(slug: str, title: str, status: int, detail: str) -> dict[str, Any]:
-    return {"type": _PROBLEMS + slug, "title": title, "status": status, "detail": detail}
-
-
-def _input_error_types() -> tuple[type[BaseException], ...]:
-    from planning.errors import PlanningError
-    from thermal.errors import ThermalError
-
-    return (JobInputError, PlanningError, ThermalError, ValidationError)
 
 
 class Worker:
@@ -110,15 +98,11 @@ class Worker:
             result = kind.run(request, ctx).model_dump(mode="json")
             ctx.add_artifact("result.json", "application/json", _json_bytes(result))
         except JobCancelled as exc:
-            state = "cancelled"
-            error = _problem("cancelled", "Cancelled", 409, str(exc))
-        except _input_error_types() as exc:
-            state = "failed"
-            error = _problem("job-input", "Job input rejected", 422, f"{type(exc).__name__}: {exc}")
+            state, error = "cancelled", problem_for(exc)
         except Exception as exc:
-            log.error("job crashed", extra={"job_id": rec.id, "tb": traceback.format_exc()})
-            state = "failed"
-            error = _problem("job-crashed", "Job failed", 500, f"{type(exc).__name__}: {exc}")
+            if problem_type_of(exc).status >= 500:
+                log.error("job crashed", extra={"job_id": rec.id, "tb": traceback.format_exc()})
+            state, error = "failed", problem_for(exc)
         finally:
             done.set()
             beat.join()
@@ -158,7 +142,7 @@ class Worker:
         )
         if not ok or state != "succeeded":
             # Lost the lease (another attempt owns the job) or nothing to keep.
-            shutil.rmtree(self.settings.data_dir / ctx.artifact_dir, ignore_errors=True)
+            ctx.blobs.remove_attempt(rec.id, rec.attempt)
         log.info(
             "job finished" if ok else "job result discarded: lease lost",
             extra={"job_id": rec.id, "state": state, "attempt": rec.attempt},
@@ -166,6 +150,4 @@ class Worker:
 
 
 def _json_bytes(obj: Any) -> bytes:
-    import json
-
     return json.dumps(obj, indent=1).encode()

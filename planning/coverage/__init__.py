@@ -1,6 +1,7 @@
 """View selection: the paper's emission-map greedy (lazy), then a thresholded set cover.
 
-``plan_coverage(part, cell, camera, options, progress)`` chains candidates, reachability,
+``plan_coverage(part, cell, camera, options, progress)`` (options:
+``api_schemas.coverage.CoverageOptionsModel``) chains candidates, reachability,
 visibility, greedy and improvement and returns a frozen ``CoverageResult``:
 
 1. the greedy runs to its stopping criterion (targets reached / max coverage / emission map
@@ -23,14 +24,12 @@ from planning.coverage.improve import (
     threshold_matrix,
 )
 from planning.coverage.keep import CoverageKeeper, KeepOptions, KeepVerdict, coverage_keeper
-from planning.coverage.options import CoverageOptions, camera_from_schema, emissivity_from_schema
 from planning.coverage.plan import map_quality, plan_coverage
-from planning.coverage.result import CoverageResult, CoverageStats, Viewpoint, pose_to_schema
+from planning.coverage.result import CoverageResult, CoverageStats, Viewpoint
 
 __all__ = [
     "CoverSolvers",
     "CoverageKeeper",
-    "CoverageOptions",
     "CoverageResult",
     "CoverageStats",
     "GreedyResult",
@@ -38,15 +37,12 @@ __all__ = [
     "KeepVerdict",
     "ThresholdedCover",
     "Viewpoint",
-    "camera_from_schema",
     "compress_rows",
     "coverage_keeper",
     "emission_greedy",
     "emission_map",
-    "emissivity_from_schema",
     "map_quality",
     "plan_coverage",
-    "pose_to_schema",
     "solve_thresholded_cover",
     "threshold_matrix",
 ]

@@ -1,6 +1,6 @@
 """Coverage re-check for the local path optimisation: does moving one viewpoint keep the plan?
 
-``coverage_keeper(coverage_result, part, cell, camera, options)`` returns a
+``coverage_keeper(coverage_result, cell, camera, options)`` returns a
 :class:`CoverageKeeper`, the ``keeps_coverage(viewpoint, pose) -> bool`` that
 ``planning.sequencing.refine_viewpoints`` (through ``planning.motion.plan_motion``) calls for
 every improving candidate move.
@@ -13,7 +13,7 @@ as ``plan_coverage``) and every other selected view as it stands, the new per-fa
 1. **per face**: ``best'_f >= face_keep_fraction * best_f`` for every face the plan sees, with
    ``best_f`` the plan's ``face_best_emissivity`` (fixed when the keeper is built, so drift
    cannot accumulate over many moves). The default 0.95 is the coverage stage's own quality
-   threshold (``CoverageOptions.quality_rel``: a view "covers" a face at 95 % of the best);
+   threshold (``CoverageOptionsModel.quality_rel``: a view "covers" a face at 95 % of the best);
    in particular every seen face stays seen;
 2. **whole plan**: area coverage and area-weighted mean emissivity over seen faces stay
    ``>=`` the targets the plan was held to (``stats.target_*_effective``, or the plan's own
@@ -36,12 +36,15 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import trimesh
 
-from planning.camera import Camera
-from planning.coverage.options import CoverageOptions
+from api_schemas.coverage import CoverageOptionsModel
+from planning.camera import Camera, camera_from_schema
+from planning.cell import Cell
 from planning.coverage.plan import cell_occluders
 from planning.coverage.refine import top_two
 from planning.coverage.result import CoverageResult
+from planning.emissivity import EmissivityModel, emissivity_from_schema
 from planning.errors import CoverageError
 from planning.visibility import OcclusionScene, compute_visibility
 
@@ -53,7 +56,7 @@ class KeepOptions:
     """What a moved viewpoint must preserve."""
 
     # Each seen face keeps >= 95 % of its planned best emissivity: the threshold at which the
-    # coverage stage itself counts a view as covering a face (CoverageOptions.quality_rel).
+    # coverage stage itself counts a view as covering a face (CoverageOptionsModel.quality_rel).
     face_keep_fraction: float = 0.95
     # Float slack on the comparisons (emissivities and area fractions are O(1)).
     tolerance: float = 1e-9
@@ -96,8 +99,10 @@ class CoverageKeeper:
     scene : OcclusionScene
         Occlusion scene of ``mesh`` plus the cell's occluders.
     camera : Camera
-    options : CoverageOptions
-        The options the plan was made with (emissivity model, visibility options, targets).
+    options : CoverageOptionsModel
+        The options the plan was made with (visibility options, targets).
+    emissivity : EmissivityModel
+        The emissivity strategy the plan was made with.
     coverage : CoverageResult
         The plan; its viewpoints' ``seen_faces``/``emissivity`` are the starting columns.
     keep : KeepOptions
@@ -105,10 +110,11 @@ class CoverageKeeper:
 
     def __init__(
         self,
-        mesh: Any,
+        mesh: trimesh.Trimesh,
         scene: OcclusionScene,
         camera: Camera,
-        options: CoverageOptions,
+        options: CoverageOptionsModel,
+        emissivity: EmissivityModel,
         coverage: CoverageResult,
         keep: KeepOptions,
     ) -> None:
@@ -119,6 +125,7 @@ class CoverageKeeper:
             options,
             keep,
         )
+        self.emissivity = emissivity
         self.points = np.asarray(mesh.triangles_center, dtype=np.float64)
         self.normals = np.asarray(mesh.face_normals, dtype=np.float64)
         self.w = np.asarray(mesh.area_faces, dtype=np.float64)
@@ -187,7 +194,7 @@ class CoverageKeeper:
             self.mesh,
             pose[None],
             self.camera,
-            self.options.emissivity,
+            self.emissivity,
             points=self.points[sub],
             normals=self.normals[sub],
             options=self.options.visibility,
@@ -243,11 +250,12 @@ class CoverageKeeper:
 
 def coverage_keeper(
     coverage_result: CoverageResult,
-    part: Any,
-    cell: Any,
+    cell: Cell,
     camera: Camera | None = None,
-    options: CoverageOptions | None = None,
+    options: CoverageOptionsModel | None = None,
     keep: KeepOptions | None = None,
+    *,
+    emissivity: EmissivityModel | None = None,
 ) -> CoverageKeeper:
     """Build the ``keeps_coverage(viewpoint, pose) -> bool`` of a coverage plan.
 
@@ -255,8 +263,9 @@ def coverage_keeper(
     ----------
     coverage_result : CoverageResult
         The output of ``plan_coverage(part, cell, camera, options)``.
-    part, cell, camera, options
-        Exactly what ``plan_coverage`` was given (``None`` -> the same defaults).
+    cell, camera, options, emissivity
+        Exactly what ``plan_coverage`` was given (``None`` -> the same defaults); the cell
+        holds the part.
     keep : KeepOptions, optional
         The per-face requirement (default: 95 % of each face's planned best emissivity).
 
@@ -265,11 +274,11 @@ def coverage_keeper(
     CoverageKeeper
         Callable ``(viewpoint index, pose (4, 4) world_from_camera) -> bool``.
     """
-    camera = camera or Camera()
-    options = options or CoverageOptions()
-    if hasattr(cell, "world_mesh_of_part"):
-        mesh = cell.world_mesh_of_part()
-    else:
-        mesh = part.mesh.copy().apply_transform(np.asarray(cell.part_pose))
+    options = options or CoverageOptionsModel()
+    camera = camera or camera_from_schema(options.camera)
+    emissivity = emissivity or emissivity_from_schema(options.emissivity)
+    mesh = cell.world_mesh_of_part()
     scene = OcclusionScene(mesh, cell_occluders(cell) if options.cell_occluders else ())
-    return CoverageKeeper(mesh, scene, camera, options, coverage_result, keep or KeepOptions())
+    return CoverageKeeper(
+        mesh, scene, camera, options, emissivity, coverage_result, keep or KeepOptions()
+    )

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 import trimesh
 
-from planning.camera import Camera
+from api_schemas.coverage import CoverageOptionsModel
+from planning.camera import Camera, camera_from_schema
+from planning.cell import Cell
 from planning.coverage.greedy import GreedyResult, emission_greedy, emission_map
 from planning.coverage.improve import (
     CoverSolvers,
@@ -20,13 +22,14 @@ from planning.coverage.improve import (
     threshold_matrix,
     valid_lower_bound,
 )
-from planning.coverage.options import CoverageOptions
 from planning.coverage.refine import meets, prune, quality_of, repair
 from planning.coverage.result import CoverageResult, CoverageStats, Viewpoint
+from planning.emissivity import EmissivityModel, emissivity_from_schema
 from planning.errors import CoverageError
-from planning.viewpoints import generate_candidates
-from planning.viewpoints.reachability import filter_reachable
-from planning.visibility import OcclusionScene, compute_visibility
+from planning.parts import Part
+from planning.viewpoints import CandidateSet, generate_candidates
+from planning.viewpoints.reachability import ReachabilityReport, filter_reachable
+from planning.visibility import OcclusionScene, Visibility, compute_visibility
 from planning.visibility.culling import PointClusters
 
 __all__ = ["cell_occluders", "effective_goal", "face_patches", "map_quality", "plan_coverage"]
@@ -44,7 +47,7 @@ def map_quality(
     return covered / float(w.sum()), float(np.dot(w, best)) / max(covered, 1e-300)
 
 
-def effective_goal(options: CoverageOptions, greedy: GreedyResult) -> tuple[float, float]:
+def effective_goal(options: CoverageOptionsModel, greedy: GreedyResult) -> tuple[float, float]:
     """The (coverage, mean emissivity) both selections are held to.
 
     The requested targets, lowered to what the greedy run reached when it stopped short of
@@ -71,7 +74,7 @@ def face_patches(mesh: trimesh.Trimesh, size_m: float) -> np.ndarray:
     return labels
 
 
-def cell_occluders(cell: Any) -> list[trimesh.Trimesh]:
+def cell_occluders(cell: Cell) -> list[trimesh.Trimesh]:
     """Table, fixture and keep-out boxes of ``cell.spec`` as meshes (none if it has no spec)."""
     boxes = getattr(getattr(cell, "spec", None), "boxes", ())
     out = []
@@ -82,19 +85,13 @@ def cell_occluders(cell: Any) -> list[trimesh.Trimesh]:
     return out
 
 
-def _world_mesh(part: Any, cell: Any) -> trimesh.Trimesh:
-    if hasattr(cell, "world_mesh_of_part"):
-        return cell.world_mesh_of_part()
-    return part.mesh.copy().apply_transform(np.asarray(cell.part_pose))
-
-
 def _improve(
     E: sp.csc_matrix,
     w: np.ndarray,
     labels: np.ndarray,
     greedy: GreedyResult,
     goal: tuple[float, float],
-    options: CoverageOptions,
+    options: CoverageOptionsModel,
     solvers: CoverSolvers,
 ) -> tuple[tuple[int, ...], ThresholdedCover, str, float]:
     """Smallest selection meeting ``goal`` (coverage, mean emissivity) and the cover it came from.
@@ -131,17 +128,18 @@ def _improve(
 
 def _candidate_visibility(
     mesh: trimesh.Trimesh,
-    cell: Any,
+    cell: Cell,
     camera: Camera,
-    options: CoverageOptions,
+    emissivity: EmissivityModel,
+    options: CoverageOptionsModel,
     progress: Progress | None,
     secs: dict[str, float],
-) -> tuple[Any, list[list[np.ndarray]], Any, Any, np.ndarray]:
+) -> tuple[CandidateSet, list[list[np.ndarray]], ReachabilityReport, Visibility, np.ndarray]:
     """Candidates -> reachability -> visibility; also the indices of the useful candidates."""
     report = progress or (lambda stage, frac, msg: None)
     t = time.perf_counter()
     scene = OcclusionScene(mesh, cell_occluders(cell) if options.cell_occluders else ())
-    cands = generate_candidates(mesh, camera, options.candidates)
+    cands = generate_candidates(mesh, camera, options.candidates, seed=options.seed)
     report("candidates", 1.0, f"{len(cands)} candidate poses")
     secs["candidates"] = time.perf_counter() - t
     t = time.perf_counter()
@@ -155,7 +153,7 @@ def _candidate_visibility(
     report("visibility", 0.0, f"{len(kept)} reachable poses")
     t = time.perf_counter()
     vis = compute_visibility(
-        mesh, kept.poses, camera, options.emissivity, options=options.visibility, scene=scene
+        mesh, kept.poses, camera, emissivity, options=options.visibility, scene=scene
     )
     secs["visibility"] = time.perf_counter() - t
     useful = np.flatnonzero(np.diff(vis.emissivity.indptr) > 0)
@@ -165,7 +163,7 @@ def _candidate_visibility(
 
 
 def _greedy_baseline(
-    E: sp.csc_matrix, w: np.ndarray, options: CoverageOptions
+    E: sp.csc_matrix, w: np.ndarray, options: CoverageOptionsModel
 ) -> tuple[GreedyResult, GreedyResult, tuple[float, float]]:
     """The greedy run to its stopping criterion, its shortest prefix meeting the effective
     goal (the plain-greedy baseline) and that goal."""
@@ -195,132 +193,137 @@ def _greedy_baseline(
     return greedy, baseline, goal
 
 
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
+class _Evaluated:
+    """The reachable, useful candidates and their emission matrix E (faces x candidates)."""
+
+    mesh: trimesh.Trimesh
+    E: sp.csc_matrix
+    w: np.ndarray  # (F,) face areas, m^2
+    kept: CandidateSet
+    branches: list[list[np.ndarray]]
+    useful: np.ndarray  # candidate index of each column of E
+    reach: ReachabilityReport
+    n_rays: int
+
+
+@dataclass(frozen=True)
+class _Selection:
+    """What the selection stages decided."""
+
+    selected: tuple[int, ...]  # columns of E
+    solver: str
+    lower_bound: float
+    cover: ThresholdedCover | None
+    greedy: GreedyResult  # the plain-greedy baseline (shortest prefix meeting the goal)
+    greedy_full_viewpoints: int
+    goal: tuple[float, float]
+
+
 def plan_coverage(
-    part: Any,
-    cell: Any,
+    part: Part,
+    cell: Cell,
     camera: Camera | None = None,
-    options: CoverageOptions | None = None,
+    options: CoverageOptionsModel | None = None,
     progress: Progress | None = None,
     *,
+    emissivity: EmissivityModel | None = None,
     solvers: CoverSolvers | None = None,
 ) -> CoverageResult:
     """Plan the camera poses that cover the part at the best directional emissivity.
 
     Parameters
     ----------
-    part : ``planning.parts.Part`` (mesh in the part frame, metres).
-    cell : ``planning.cell.Cell`` holding the part at ``cell.part_pose``; its robot's IK and
+    part : the part (mesh in the part frame, metres).
+    cell : the cell holding the part at ``cell.part_pose``; its robot's IK and
         ``is_valid_many`` decide reachability.
-    camera, options : models and settings (defaults: the paper's camera, ``CoverageOptions()``).
+    camera : default ``options.camera``.
+    options : every setting (defaults: ``CoverageOptionsModel()``, the paper's targets).
     progress : ``progress(stage, fraction, message)``.
+    emissivity : directional emissivity strategy ``theta_rad -> eps``; default the model
+        ``options.emissivity`` names.
     solvers : set-cover strategies (default ``planning.setcover``).
     """
-    camera = camera or Camera()
-    options = options or CoverageOptions()
+    options = options or CoverageOptionsModel()
+    camera = camera or camera_from_schema(options.camera)
+    emissivity = emissivity or emissivity_from_schema(options.emissivity)
     solvers = solvers or CoverSolvers.default()
     report = progress or (lambda stage, frac, msg: None)
     secs: dict[str, float] = {}
-    mesh = _world_mesh(part, cell)
+    mesh = cell.world_mesh_of_part()
     kept, branches, reach, vis, useful = _candidate_visibility(
-        mesh, cell, camera, options, progress, secs
+        mesh, cell, camera, emissivity, options, progress, secs
     )
-    E = sp.csc_matrix(vis.emissivity[:, useful])
-    w = np.asarray(mesh.area_faces, dtype=np.float64)
-    dropped = dict(reach.dropped, sees_nothing=len(kept) - len(useful))
-    t = time.perf_counter()
-    greedy, baseline, goal = _greedy_baseline(E, w, options)
-    secs["greedy"] = time.perf_counter() - t
-    report("greedy", 1.0, f"{len(greedy.selected)} views ({greedy.stop_reason})")
-    t = time.perf_counter()
-    g_cov, g_mean = map_quality(E, w, baseline.selected)
-    selected, tc, final, lb = baseline.selected, None, "emission_greedy", 0.0
-    if options.improve:
-        labels = face_patches(mesh, options.patch_size_m)
-        selected, tc, final, lb = _improve(E, w, labels, baseline, goal, options, solvers)
-    secs["setcover"] = time.perf_counter() - t
-    report("setcover", 1.0, f"{len(selected)} views")
-    return _result(
+    ev = _Evaluated(
         mesh,
-        E,
-        w,
+        sp.csc_matrix(vis.emissivity[:, useful]),
+        np.asarray(mesh.area_faces, dtype=np.float64),
         kept,
         branches,
         useful,
-        selected,
-        baseline,
-        len(greedy.selected),
-        (g_cov, g_mean),
-        tc,
-        goal,
-        vis.n_rays,
         reach,
-        dropped,
-        secs,
-        final,
-        lb,
+        vis.n_rays,
     )
+    t = time.perf_counter()
+    greedy, baseline, goal = _greedy_baseline(ev.E, ev.w, options)
+    secs["greedy"] = time.perf_counter() - t
+    report("greedy", 1.0, f"{len(greedy.selected)} views ({greedy.stop_reason})")
+    t = time.perf_counter()
+    selected, tc, final, lb = baseline.selected, None, "emission_greedy", 0.0
+    if options.improve:
+        labels = face_patches(mesh, options.patch_size_m)
+        selected, tc, final, lb = _improve(ev.E, ev.w, labels, baseline, goal, options, solvers)
+    secs["setcover"] = time.perf_counter() - t
+    report("setcover", 1.0, f"{len(selected)} views")
+    sel = _Selection(selected, final, lb, tc, baseline, len(greedy.selected), goal)
+    return _result(ev, sel, secs)
 
 
-def _result(
-    mesh: trimesh.Trimesh,
-    E: sp.csc_matrix,
-    w: np.ndarray,
-    kept: Any,
-    branches: list[list[np.ndarray]],
-    useful: np.ndarray,
-    selected: tuple[int, ...],
-    greedy: GreedyResult,
-    n_greedy_full: int,
-    greedy_quality: tuple[float, float],
-    tc: ThresholdedCover | None,
-    goal: tuple[float, float],
-    n_rays: int,
-    reach: Any,
-    dropped: dict[str, int],
-    secs: dict[str, float],
-    final: str,
-    lb: float,
-) -> CoverageResult:
+def _result(ev: _Evaluated, sel: _Selection, secs: dict[str, float]) -> CoverageResult:
+    E, w = ev.E, ev.w
     vps = []
-    for j in selected:
-        c = int(useful[j])
+    for j in sel.selected:
+        c = int(ev.useful[j])
         lo, hi = E.indptr[j], E.indptr[j + 1]
         vps.append(
             Viewpoint(
-                pose=kept.poses[c].copy(),
-                q=np.asarray(branches[c][0]),
-                q_branches=tuple(np.asarray(b) for b in branches[c]),
-                target_point=kept.targets[c].copy(),
+                pose=ev.kept.poses[c].copy(),
+                q=np.asarray(ev.branches[c][0]),
+                q_branches=tuple(np.asarray(b) for b in ev.branches[c]),
+                target_point=ev.kept.targets[c].copy(),
                 seen_faces=E.indices[lo:hi].copy(),
                 emissivity=E.data[lo:hi].copy(),
                 candidate_index=c,
             )
         )
-    best, arg = emission_map(E, selected)
-    pos = {j: k for k, j in enumerate(selected)}
+    best, arg = emission_map(E, sel.selected)
+    pos = {j: k for k, j in enumerate(sel.selected)}
     face_vp = np.array([pos.get(int(a), -1) for a in arg], dtype=np.int64)
-    cov, mean = map_quality(E, w, selected)
+    cov, mean = map_quality(E, w, sel.selected)
+    g_cov, g_mean = map_quality(E, w, sel.greedy.selected)
+    all_cov, all_mean = map_quality(E, w, list(range(E.shape[1])))
+    tc = sel.cover
     stats = CoverageStats(
         n_faces=len(w),
-        n_candidates_generated=reach.n_generated,
-        n_candidates_reachable=reach.n_kept,
-        dropped=dropped,
-        n_rays=n_rays,
-        achievable_coverage=map_quality(E, w, list(range(E.shape[1])))[0],
-        greedy_viewpoints=len(greedy.selected),
-        greedy_stop_reason=greedy.stop_reason,
-        greedy_area_coverage=greedy_quality[0],
-        greedy_mean_emissivity=greedy_quality[1],
+        n_candidates_generated=ev.reach.n_generated,
+        n_candidates_reachable=ev.reach.n_kept,
+        dropped=dict(ev.reach.dropped, sees_nothing=ev.reach.n_kept - len(ev.useful)),
+        n_rays=ev.n_rays,
+        achievable_coverage=all_cov,
+        greedy_viewpoints=len(sel.greedy.selected),
+        greedy_stop_reason=sel.greedy.stop_reason,
+        greedy_area_coverage=g_cov,
+        greedy_mean_emissivity=g_mean,
         setcover_greedy_viewpoints=len(tc.greedy_selected) if tc else 0,
-        solver=final,
-        solver_status=tc.status if tc else greedy.stop_reason,
-        quality_emissivity=float(goal[1]),
-        target_coverage_effective=float(goal[0]),
-        target_mean_emissivity_effective=float(goal[1]),
-        greedy_full_viewpoints=n_greedy_full,
+        solver=sel.solver,
+        solver_status=tc.status if tc else sel.greedy.stop_reason,
+        target_coverage_effective=float(sel.goal[0]),
+        target_mean_emissivity_effective=float(sel.goal[1]),
+        greedy_full_viewpoints=sel.greedy_full_viewpoints,
         proxy_lower_bound=tc.lower_bound if tc else 0.0,
-        ceiling_mean_emissivity=map_quality(E, w, list(range(E.shape[1])))[1],
+        ceiling_mean_emissivity=all_mean,
         seconds={k: round(v, 4) for k, v in secs.items()},
     )
-    gap = (len(selected) - lb) / lb if lb > 0 else 0.0
+    lb = sel.lower_bound
+    gap = (len(sel.selected) - lb) / lb if lb > 0 else 0.0
     return CoverageResult(tuple(vps), best, face_vp, cov, mean, stats, lb, gap)

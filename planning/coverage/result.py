@@ -1,33 +1,19 @@
-"""Immutable results of view planning and their API form."""
+"""Immutable results of view planning and their one conversion to and from the API form."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-if TYPE_CHECKING:
-    from api_schemas.common import Pose
-    from api_schemas.coverage import CoverageResultModel
+from api_schemas.coverage import CoverageResultModel, CoverageStatsModel, ViewpointModel
+from planning.robot.poses import pose_from_schema, pose_to_schema
 
-__all__ = ["CoverageResult", "CoverageStats", "Viewpoint", "pose_to_schema"]
+__all__ = ["CoverageResult", "CoverageStats", "Viewpoint"]
 
 # Per-face arrays go into the JSON only up to this many faces (the demo frame has ~27 k).
 _MAX_FACES_IN_SCHEMA = 200_000
-
-
-def pose_to_schema(T: np.ndarray) -> Pose:
-    """A 4x4 ``parent_from_child`` as an API ``Pose`` (quaternion w, x, y, z)."""
-    from api_schemas.common import Pose
-
-    q = Rotation.from_matrix(np.asarray(T)[:3, :3]).as_quat(scalar_first=True)
-    p = np.asarray(T)[:3, 3]
-    return Pose(
-        position=(float(p[0]), float(p[1]), float(p[2])),
-        quaternion_wxyz=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-    )
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -47,10 +33,42 @@ class Viewpoint:
     emissivity: np.ndarray
     candidate_index: int = -1
 
+    def to_schema(self, include_faces: bool = False) -> ViewpointModel:
+        """The API model; ``seen_faces``/``face_emissivity`` only when ``include_faces``."""
+        return ViewpointModel(
+            pose=pose_to_schema(self.pose),
+            q=[float(x) for x in self.q],
+            q_branches=[[float(x) for x in b] for b in self.q_branches],
+            target_point=(
+                float(self.target_point[0]),
+                float(self.target_point[1]),
+                float(self.target_point[2]),
+            ),
+            seen_face_count=len(self.seen_faces),
+            mean_emissivity=float(np.mean(self.emissivity)) if len(self.emissivity) else 0.0,
+            seen_faces=[int(f) for f in self.seen_faces] if include_faces else None,
+            face_emissivity=[round(float(e), 5) for e in self.emissivity]
+            if include_faces
+            else None,
+        )
+
+    @classmethod
+    def from_schema(cls, model: ViewpointModel) -> Viewpoint:
+        """The viewpoint; ``seen_faces``/``emissivity`` are empty when the model omits them."""
+        q = np.asarray(model.q, dtype=np.float64)
+        return cls(
+            pose=pose_from_schema(model.pose),
+            q=q,
+            q_branches=tuple(np.asarray(b, dtype=np.float64) for b in model.q_branches) or (q,),
+            target_point=np.asarray(model.target_point, dtype=np.float64),
+            seen_faces=np.asarray(model.seen_faces or [], dtype=np.int64),
+            emissivity=np.asarray(model.face_emissivity or [], dtype=np.float64),
+        )
+
 
 @dataclass(frozen=True)
 class CoverageStats:
-    """Counters and timings of one ``plan_coverage`` run."""
+    """Counters and timings of one ``plan_coverage`` run (fields: ``CoverageStatsModel``)."""
 
     n_faces: int
     n_candidates_generated: int
@@ -65,13 +83,19 @@ class CoverageStats:
     setcover_greedy_viewpoints: int
     solver: str
     solver_status: str
-    quality_emissivity: float
     target_coverage_effective: float
     target_mean_emissivity_effective: float
     greedy_full_viewpoints: int
     proxy_lower_bound: float
     ceiling_mean_emissivity: float
     seconds: dict[str, float] = field(default_factory=dict)
+
+    def to_schema(self) -> CoverageStatsModel:
+        return CoverageStatsModel(**dataclasses.asdict(self))
+
+    @classmethod
+    def from_schema(cls, model: CoverageStatsModel) -> CoverageStats:
+        return cls(**model.model_dump())
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -93,35 +117,34 @@ class CoverageResult:
     gap: float
 
     def to_schema(self, include_faces: bool = True) -> CoverageResultModel:
-        """The API model; per-face arrays omitted for huge meshes or when not wanted."""
-        from api_schemas.coverage import CoverageResultModel, CoverageStatsModel, ViewpointModel
+        """The API model; per-face arrays omitted for huge meshes or when not wanted.
 
-        vps = []
-        for v in self.viewpoints:
-            vps.append(
-                ViewpointModel(
-                    pose=pose_to_schema(v.pose),
-                    q=[float(x) for x in v.q],
-                    q_branches=[[float(x) for x in b] for b in v.q_branches],
-                    target_point=(
-                        float(v.target_point[0]),
-                        float(v.target_point[1]),
-                        float(v.target_point[2]),
-                    ),
-                    seen_face_count=len(v.seen_faces),
-                    mean_emissivity=float(np.mean(v.emissivity)) if len(v.emissivity) else 0.0,
-                )
-            )
+        With the per-face arrays included, ``from_schema`` gives back an equal result.
+        """
         faces = include_faces and len(self.face_best_emissivity) <= _MAX_FACES_IN_SCHEMA
         return CoverageResultModel(
             area_coverage=float(self.area_coverage),
             mean_emissivity=float(self.mean_emissivity),
-            viewpoints=vps,
+            viewpoints=[v.to_schema(include_faces=faces) for v in self.viewpoints],
             lower_bound=float(self.lower_bound),
             gap=float(self.gap),
             face_best_emissivity=[round(float(e), 5) for e in self.face_best_emissivity]
             if faces
             else None,
             face_best_viewpoint=[int(i) for i in self.face_best_viewpoint] if faces else None,
-            stats=CoverageStatsModel(**self.stats.__dict__),
+            stats=self.stats.to_schema(),
+        )
+
+    @classmethod
+    def from_schema(cls, model: CoverageResultModel) -> CoverageResult:
+        """Real viewpoints (poses, IK branches); per-face arrays empty when the model omits them."""
+        return cls(
+            viewpoints=tuple(Viewpoint.from_schema(v) for v in model.viewpoints),
+            face_best_emissivity=np.asarray(model.face_best_emissivity or [], dtype=np.float64),
+            face_best_viewpoint=np.asarray(model.face_best_viewpoint or [], dtype=np.int64),
+            area_coverage=model.area_coverage,
+            mean_emissivity=model.mean_emissivity,
+            stats=CoverageStats.from_schema(model.stats),
+            lower_bound=model.lower_bound,
+            gap=model.gap,
         )

@@ -8,6 +8,14 @@ with the same signature (``EmissivityModel``) plugs in wherever a model is taken
 from planning.emissivity.base import EmissivityModel, as_angles
 from planning.emissivity.cosine import CosineFit
 from planning.emissivity.fresnel import FresnelDielectric
+from planning.emissivity.spec import emissivity_from_schema
 from planning.emissivity.table import TableModel
 
-__all__ = ["CosineFit", "EmissivityModel", "FresnelDielectric", "TableModel", "as_angles"]
+__all__ = [
+    "CosineFit",
+    "EmissivityModel",
+    "FresnelDielectric",
+    "TableModel",
+    "as_angles",
+    "emissivity_from_schema",
+]

@@ -13,7 +13,7 @@ __all__ = ["JointPath", "PathStats", "densify"]
 @dataclass(frozen=True)
 class PathStats:
     """How a transition was planned. Times in s, lengths in rad (joint-space L2), resolutions
-    in m of worst-case tool travel (see ``MotionOptions``)."""
+    in m of worst-case tool travel (see ``TransitionOptionsModel``)."""
 
     method: str  # "straight_line" | "rrt_connect" | "trivial"
     planner: str  # OMPL planner name actually used ("" for the straight line)

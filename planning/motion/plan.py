@@ -5,125 +5,70 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
+from api_schemas.motion import MotionOptionsModel
+from planning.cell import Cell
 from planning.errors import MotionError
 from planning.motion.path import JointPath
-from planning.motion.plan_options import MotionPlanOptions
+from planning.motion.result import Leg, LegFailure, MotionPlan
 from planning.motion.transition import plan_transition
-from planning.timing import Trajectory, scaled_limits, time_parameterise
+from planning.sequencing import SequenceResult, refine_viewpoints, sequence_viewpoints
+from planning.timing import scaled_limits, time_parameterise
 
-__all__ = ["Leg", "LegFailure", "MotionPlan", "Sequencer", "plan_motion"]
+__all__ = ["Sequencer", "ViewpointLike", "ViewpointsLike", "leg_seed", "plan_motion"]
 
 Progress = Callable[[str, float, str], None]
-# (branches per viewpoint, home (n,), limits, time_limit_s, seed) -> object with order,
-# branch_index, cost_s (G1's SequenceResult)
-Sequencer = Callable[..., Any]
+# (branches per viewpoint, home (n,), limits, *, time_limit_s, seed) -> SequenceResult
+Sequencer = Callable[..., SequenceResult]
 
 
-@dataclass(frozen=True)
-class Leg:
-    """A move between two stops; ``from_viewpoint``/``to_viewpoint`` are -1 for home."""
-
-    index: int
-    from_viewpoint: int
-    to_viewpoint: int
-    path: JointPath
-
-
-@dataclass(frozen=True)
-class LegFailure:
-    """A viewpoint left out: which transition failed, why and after how long (s)."""
-
-    viewpoint: int
-    which: str
-    reason: str
-    seconds: float
-
-
-@dataclass(frozen=True, eq=False)
-class MotionPlan:
-    """The motion stage's result (see ``api_schemas.motion.MotionPlanModel`` for the fields)."""
-
-    order: tuple[int, ...]
-    branch_index: tuple[int, ...]
-    home: np.ndarray
-    viewpoint_q: np.ndarray  # (m, n) rad, one row per visited viewpoint
-    legs: tuple[Leg, ...]
-    failures: tuple[LegFailure, ...]
-    trajectory: Trajectory
-    n_viewpoints: int
-    sequence_cost_s: float
-    options: MotionPlanOptions
-    stats: dict[str, float]
-    # viewpoints moved by the local path optimisation: original index -> new world_from_camera
-    refined_poses: dict[int, np.ndarray] = field(default_factory=dict)
+class ViewpointLike(Protocol):
+    """What the motion stage reads of a viewpoint (``planning.coverage.Viewpoint``)."""
 
     @property
-    def cycle_time_s(self) -> float:
-        return self.trajectory.duration_s
+    def pose(self) -> np.ndarray: ...  # (4, 4) world_from_camera
 
     @property
-    def motion_time_s(self) -> float:
-        return self.trajectory.motion_time_s
+    def q(self) -> np.ndarray: ...  # (n,) rad
 
     @property
-    def dwell_time_s(self) -> float:
-        return self.trajectory.dwell_time_s
+    def q_branches(self) -> tuple[np.ndarray, ...]: ...
 
-    def sample(self, dt: float = 0.004) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(t, q, qd, qdd) every ``dt`` s: 0.004 or 0.012 for KUKA RSI."""
-        return self.trajectory.sample(dt)
-
-    def samples_csv(self, dt: float = 0.012) -> str:
-        """CSV text ``t_s, q1_rad..qn_rad, qd1_rad_s..qdn_rad_s`` every ``dt`` seconds."""
-        t, q, qd, _ = self.sample(dt)
-        n = q.shape[1]
-        head = ",".join(
-            ["t_s", *(f"q{i + 1}_rad" for i in range(n)), *(f"qd{i + 1}_rad_s" for i in range(n))]
-        )
-        rows = np.column_stack([t, q, qd])
-        body = "\n".join(",".join(f"{x:.9g}" for x in row) for row in rows)
-        return head + "\n" + body + "\n"
-
-    def write_csv(self, path: Any, dt: float = 0.012) -> None:
-        """Write ``samples_csv(dt)`` to ``path``."""
-        from pathlib import Path
-
-        Path(path).write_text(self.samples_csv(dt))
-
-    def to_schema(self) -> Any:
-        """``api_schemas.motion.MotionPlanModel`` (no per-cycle samples; see ``samples_csv``)."""
-        from planning.motion.plan_schema import motion_plan_model
-
-        return motion_plan_model(self)
+    @property
+    def target_point(self) -> np.ndarray: ...  # (3,) m
 
 
-def _branches(viewpoints: Sequence[Any], cell: Any) -> list[list[np.ndarray]]:
+class ViewpointsLike(Protocol):
+    """A coverage result (``planning.coverage.CoverageResult``): its viewpoints."""
+
+    @property
+    def viewpoints(self) -> Sequence[ViewpointLike]: ...
+
+
+def leg_seed(options: MotionOptionsModel, leg: int) -> int:
+    """OMPL seed of leg ``leg``: the plan's seed plus the leg index (reproducible per leg)."""
+    return (options.seed + leg) % 2**31
+
+
+def _branches(viewpoints: Sequence[ViewpointLike], cell: Cell) -> list[list[np.ndarray]]:
     out = []
     for vp in viewpoints:
-        qs = [np.asarray(q, dtype=np.float64) for q in getattr(vp, "q_branches", ()) or ()]
+        qs = [np.asarray(q, dtype=np.float64) for q in vp.q_branches or ()]
         if not qs:
             qs = [np.asarray(vp.q, dtype=np.float64)]
         out.append([q for q in qs if cell.is_valid(q)])
     return out
 
 
-def _default_sequencer() -> Sequencer:
-    import importlib
-
-    # imported late: sequencing is a sibling stage and optional for callers injecting one
-    return importlib.import_module("planning.sequencing").sequence_viewpoints  # type: ignore[no-any-return]
-
-
 def _reach(
-    cell: Any,
+    cell: Cell,
     current: np.ndarray,
     branches: list[np.ndarray],
     first: int,
-    options: MotionPlanOptions,
+    options: MotionOptionsModel,
     leg: int,
     which: str,
 ) -> tuple[int, JointPath] | str:
@@ -139,7 +84,12 @@ def _reach(
     for b in order:
         try:
             return b, plan_transition(
-                cell, current, branches[b], options.transition_for(leg), which=f"{which} branch {b}"
+                cell,
+                current,
+                branches[b],
+                options.transition,
+                seed=leg_seed(options, leg),
+                which=f"{which} branch {b}",
             )
         except MotionError as err:
             reasons.append(str(err))
@@ -147,12 +97,12 @@ def _reach(
 
 
 def plan_motion(
-    coverage_result: Any,
-    cell: Any,
-    options: MotionPlanOptions | None = None,
+    coverage_result: ViewpointsLike,
+    cell: Cell,
+    options: MotionOptionsModel | None = None,
     progress: Progress | None = None,
     *,
-    sequencer: Sequencer | None = None,
+    sequencer: Sequencer = sequence_viewpoints,
     keeps_coverage: Callable[[int, np.ndarray], bool] | None = None,
     ik: Callable[[np.ndarray], Sequence[np.ndarray]] | None = None,
 ) -> MotionPlan:
@@ -160,15 +110,15 @@ def plan_motion(
 
     Parameters
     ----------
-    coverage_result : CoverageResult-like
+    coverage_result : CoverageResult (or anything with such ``viewpoints``)
         ``viewpoints``, each with ``q`` (6,) rad and ``q_branches`` (tuple of (6,) rad).
-    cell : Cell-like
+    cell : Cell
         ``robot`` (``home`` (6,) rad, ``limits``), ``is_valid``, ``is_valid_many``.
-    options : MotionPlanOptions
+    options : MotionOptionsModel
     progress : callable(stage, fraction, message) or None
-    sequencer : callable or None
+    sequencer : callable
         GTSP strategy ``(branches, home, limits, *, time_limit_s, seed) -> SequenceResult``;
-        defaults to ``planning.sequencing.sequence_viewpoints``.
+        ``planning.sequencing.sequence_viewpoints`` unless injected.
     keeps_coverage : callable(viewpoint index, pose (4, 4)) -> bool, or None
         Needed when ``options.refine_viewpoints``: True when moving that viewpoint to the pose
         keeps every surface point at its required emissivity.
@@ -187,7 +137,7 @@ def plan_motion(
     TimingError
         The trajectory cannot be timed (ruckig rejected a segment).
     """
-    options = options or MotionPlanOptions()
+    options = options or MotionOptionsModel()
     report = progress or (lambda stage, fraction, message: None)
     t0 = time.perf_counter()
     robot = cell.robot
@@ -214,7 +164,12 @@ def plan_motion(
         walk.visit(cell, viewpoints, branches, vp, b, options, failures)
     which = f"leg {len(walk.legs)} ({_name(walk.at)} -> home)"
     path_home = plan_transition(
-        cell, walk.current, home, options.transition_for(len(walk.legs)), which=which
+        cell,
+        walk.current,
+        home,
+        options.transition,
+        seed=leg_seed(options, len(walk.legs)),
+        which=which,
     )
     walk.legs.append(Leg(len(walk.legs), walk.at, -1, path_home))
     t_plan = time.perf_counter() - t0 - t_seq
@@ -253,11 +208,11 @@ def plan_motion(
 
 
 def _sequence(
-    viewpoints: list[Any],
+    viewpoints: list[ViewpointLike],
     branches: list[list[np.ndarray]],
-    cell: Any,
-    options: MotionPlanOptions,
-    sequencer: Sequencer | None,
+    cell: Cell,
+    options: MotionOptionsModel,
+    sequencer: Sequencer,
     keeps_coverage: Callable[[int, np.ndarray], bool] | None,
     ik: Callable[[np.ndarray], Sequence[np.ndarray]] | None,
 ) -> tuple[list[int], list[int], float, dict[int, np.ndarray]]:
@@ -266,7 +221,7 @@ def _sequence(
     if not usable:
         return [], [], 0.0, {}
     robot = cell.robot
-    seq = (sequencer or _default_sequencer())(
+    seq = sequencer(
         [branches[i] for i in usable],
         np.asarray(robot.home, dtype=np.float64),
         scaled_limits(robot.limits, options.timing.speed_override),
@@ -293,12 +248,12 @@ class _Walk:
 
     def visit(
         self,
-        cell: Any,
-        viewpoints: list[Any],
+        cell: Cell,
+        viewpoints: list[ViewpointLike],
         branches: list[list[np.ndarray]],
         vp: int,
         b: int,
-        options: MotionPlanOptions,
+        options: MotionOptionsModel,
         failures: list[LegFailure],
     ) -> None:
         """Plan the leg to viewpoint ``vp`` (branch ``b`` first); record a failure if none."""
@@ -320,26 +275,23 @@ class _Walk:
 
 
 def _refine(
-    seq: Any,
-    viewpoints: list[Any],
+    seq: SequenceResult,
+    viewpoints: list[ViewpointLike],
     usable: list[int],
     branches: list[list[np.ndarray]],
-    cell: Any,
+    cell: Cell,
     keeps_coverage: Callable[[int, np.ndarray], bool] | None,
     ik: Callable[[np.ndarray], Sequence[np.ndarray]] | None,
-) -> tuple[Any, dict[int, np.ndarray]]:
+) -> tuple[SequenceResult, dict[int, np.ndarray]]:
     """G1's local pose optimisation; updates ``branches`` of moved viewpoints in place."""
-    import importlib
-
     if keeps_coverage is None:
         raise MotionError(
-            "MotionPlanOptions.refine_viewpoints = True needs keeps_coverage(viewpoint, pose) "
+            "MotionOptionsModel.refine_viewpoints = True needs keeps_coverage(viewpoint, pose) "
             "-> bool (the coverage re-check); pass it to plan_motion or turn refinement off"
         )
     robot = cell.robot
     solve_ik = ik or (lambda T: [q for q in robot.ik(T) if cell.is_valid(q)])
-    refine = importlib.import_module("planning.sequencing").refine_viewpoints
-    result = refine(
+    result = refine_viewpoints(
         [np.asarray(viewpoints[i].pose, dtype=np.float64) for i in usable],
         np.array([np.asarray(viewpoints[i].target_point, dtype=np.float64) for i in usable]),
         seq,
@@ -361,9 +313,9 @@ def _name(viewpoint: int) -> str:
     return "home" if viewpoint < 0 else f"viewpoint {viewpoint}"
 
 
-def _branch_number(viewpoint: Any, q: np.ndarray, fallback: int) -> int:
+def _branch_number(viewpoint: ViewpointLike, q: np.ndarray, fallback: int) -> int:
     """Index of ``q`` in the viewpoint's own ``q_branches`` (invalid ones were filtered out)."""
-    for k, qb in enumerate(getattr(viewpoint, "q_branches", ()) or ()):
+    for k, qb in enumerate(viewpoint.q_branches or ()):
         if np.array_equal(np.asarray(qb, dtype=np.float64), q):
             return k
     return fallback

@@ -7,7 +7,7 @@ add up by the triangle inequality). We take the tool's points as the TCP, the fl
 corners of every tool collision box, estimate d p / d q_i by central differences of
 ``robot.fk_many`` (no assumption about Jacobian conventions) and keep the maximum over random
 configurations inside the limits. ``tool_metric`` then measures a joint step in metres of
-worst-case tool travel, which is how ``MotionOptions`` states its resolutions.
+worst-case tool travel, which is how ``TransitionOptionsModel`` states its resolutions.
 
 For the KR 16-2 with the thermography tool the lever arms are about
 (2.03, 1.78, 1.07, 0.36, 0.36, 0.21) m/rad (see ``joint_lever_arms``): a 10 mm re-check step is

@@ -4,7 +4,7 @@ OMPL 2.x (nanobind bindings): a ``RealVectorStateSpace`` over the joint space sc
 per-joint lever arms (x = r * q, so L2 distances are metres of tool travel rather than radians
 that weigh a wrist turn like a base turn), bounded by the joint limits; the cell's
 ``is_valid`` as state validity checker; OMPL's discrete motion validator at
-``MotionOptions.resolution_m`` (the longest valid segment, set as a fraction of the space's
+``TransitionOptionsModel.resolution_m`` (the longest valid segment, set as a fraction of the space's
 maximum extent); the planner set explicitly to ``og.RRTConnect``. The raw path is shortened
 with a fixed number of vertex-reduction / partial-shortcut rounds and then re-validated
 independently of OMPL: every segment is checked at ``recheck_resolution_m`` of worst-case tool
@@ -26,8 +26,8 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from api_schemas.motion import TransitionOptionsModel
 from planning.errors import MotionError
-from planning.motion.options import MotionOptions
 from planning.motion.path import JointPath, PathStats, densify
 from planning.motion.resolution import tool_metric
 from planning.timing.recheck import as_batch_checker
@@ -96,7 +96,8 @@ def _rrt_connect(
     upper: np.ndarray,
     q_start: np.ndarray,
     q_goal: np.ndarray,
-    options: MotionOptions,
+    options: TransitionOptionsModel,
+    seed: int,
     resolution: float,
     w: np.ndarray,
 ) -> tuple[np.ndarray | None, np.ndarray | None, str, float, float]:
@@ -125,7 +126,7 @@ def _rrt_connect(
         # OMPL complains that reseeding after the first RNG "will not be deterministic"; it
         # reseeds the seed generator all the same, which is what makes the next RNGs repeat.
         ou.setLogLevel(ou.LOG_NONE)
-        ou.RNG.setSeed(int(options.seed) + 1)  # OMPL ignores seed 0
+        ou.RNG.setSeed(int(seed) + 1)  # OMPL ignores seed 0
         ou.setLogLevel(ou.LOG_WARN)
         planner = og.RRTConnect(si)
         if options.range_m is not None:
@@ -163,8 +164,9 @@ def plan_transition(
     cell: Any,
     q_start: np.ndarray,
     q_goal: np.ndarray,
-    options: MotionOptions | None = None,
+    options: TransitionOptionsModel | None = None,
     *,
+    seed: int = 0,
     which: str = "transition",
 ) -> JointPath:
     """Plan a collision-free joint-space path from ``q_start`` to ``q_goal``.
@@ -175,7 +177,10 @@ def plan_transition(
         ``robot.limits`` (lower/upper, rad), ``is_valid(q)``; ``is_valid_many(qs)`` is used for
         the batched line checks when present.
     q_start, q_goal : (n,) float64, rad
-    options : MotionOptions
+    options : TransitionOptionsModel
+    seed : int
+        Seed of OMPL's sampler (OMPL's global RNG is reseeded per call under a lock): same
+        input + seed -> same path, bit for bit.
     which : str
         Name of the transition in error messages (e.g. ``"leg 3 (viewpoint 7 -> 2)"``).
 
@@ -190,7 +195,9 @@ def plan_transition(
         Start or goal invalid, no path within ``time_limit_s`` (timeout), or the dense
         re-check of the planned path failed; with ``which``, ``why`` and ``seconds``.
     """
-    options = options or MotionOptions()
+    options = options or TransitionOptionsModel()
+    if not 0 <= seed < 2**31:
+        raise motion_error(which, f"seed = {seed}: must be in [0, 2^31)", 0.0)
     t0 = time.perf_counter()
     counter = _Counter(cell)
     qs, qg = _endpoints(cell, counter, q_start, q_goal, which, t0)
@@ -200,7 +207,7 @@ def plan_transition(
         base = dict(
             method=method,
             planner="",
-            seed=options.seed,
+            seed=seed,
             planning_s=0.0,
             simplify_s=0.0,
             recheck_s=0.0,
@@ -221,7 +228,7 @@ def plan_transition(
         coarse, fine = options.resolution_m, options.recheck_resolution_m
         if _check_polyline(counter, line, coarse, fine, w) < 0:
             return JointPath(line, stats("straight_line", recheck_s=time.perf_counter() - t1))
-    return _plan_rrt(cell, counter, qs, qg, options, w, which, t0, stats)
+    return _plan_rrt(cell, counter, qs, qg, options, seed, w, which, t0, stats)
 
 
 def _endpoints(
@@ -256,7 +263,8 @@ def _plan_rrt(
     counter: _Counter,
     qs: np.ndarray,
     qg: np.ndarray,
-    options: MotionOptions,
+    options: TransitionOptionsModel,
+    seed: int,
     w: np.ndarray,
     which: str,
     t0: float,
@@ -274,7 +282,7 @@ def _plan_rrt(
     failed_segment = -1
     for attempt, resolution in enumerate(resolutions, start=1):
         raw, path, status, p_s, s_s = _rrt_connect(
-            counter, lower, upper, qs, qg, options, resolution, w
+            counter, lower, upper, qs, qg, options, seed, resolution, w
         )
         planning_s += p_s
         simplify_s += s_s

@@ -5,21 +5,26 @@
   errors raise :class:`planning.errors.PartError`, non-fatal findings become warnings.
 - :func:`bicycle_frame` — the CFRP diamond frame of the paper (tubes labelled, Table 2 walls).
 - :func:`plate`, :func:`tube` — simple parts with analytic areas for tests.
+- :func:`demo_part` — the demo-part registry (``DEMO_PARTS``: name -> maker), cached.
 """
 
 from planning.parts.bicycle import LABELS as BICYCLE_LABELS
 from planning.parts.bicycle import FrameGeometry, TubeSpec, bicycle_frame, frame_tubes
+from planning.parts.demo import DEMO_PARTS, demo_part, demo_part_names
 from planning.parts.loading import load_part, orient_outward, validate_mesh
 from planning.parts.part import Part, PartLimits
 from planning.parts.shapes import plate, tube
 
 __all__ = [
     "BICYCLE_LABELS",
+    "DEMO_PARTS",
     "FrameGeometry",
     "Part",
     "PartLimits",
     "TubeSpec",
     "bicycle_frame",
+    "demo_part",
+    "demo_part_names",
     "frame_tubes",
     "load_part",
     "orient_outward",

@@ -6,32 +6,22 @@ import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
+from api_schemas.coverage import CoverageOptionsModel
 from api_schemas.inspection import InspectionOptionsModel, InspectionPlanModel, RefinementModel
-from planning.camera import Camera
+from api_schemas.motion import MotionOptionsModel
+from planning.camera import Camera, camera_from_schema
 from planning.cell import Cell, build_cell
-from planning.coverage import (
-    CoverageKeeper,
-    CoverageOptions,
-    CoverageResult,
-    camera_from_schema,
-    coverage_keeper,
-    plan_coverage,
-)
-from planning.motion import MotionPlan, MotionPlanOptions, plan_motion
+from planning.coverage import CoverageKeeper, CoverageResult, coverage_keeper, plan_coverage
+from planning.motion import MotionPlan, Sequencer, plan_motion
+from planning.parts import Part
 from planning.robot import load_robot
-from planning.sequencing import joint_travel_time, sequence_viewpoints
+from planning.robot.limits import JointLimits
+from planning.sequencing import SequenceResult, joint_travel_time, sequence_viewpoints
 
-__all__ = [
-    "InspectionPlan",
-    "Refinement",
-    "options_from_schema",
-    "plan_inspection",
-    "stage_progress",
-]
+__all__ = ["InspectionPlan", "Refinement", "plan_inspection", "stage_progress"]
 
 Progress = Callable[[str, float, str], None]
 
@@ -52,7 +42,7 @@ def stage_progress(progress: Progress | None, stage: str) -> Progress:
 
 @dataclass(frozen=True)
 class Refinement:
-    """What the local path optimisation (``MotionPlanOptions.refine_viewpoints``) did.
+    """What the local path optimisation (``MotionOptionsModel.refine_viewpoints``) did.
 
     Travel times are the sequencing estimate (per-joint trapezoid, max over joints, summed
     over home -> viewpoints -> home) at full speed, for the same visiting order.
@@ -96,13 +86,13 @@ class InspectionPlan:
 
 
 def plan_inspection(
-    part: Any,
+    part: Part,
     *,
     cell: Cell | None = None,
     camera: Camera | None = None,
-    coverage_options: CoverageOptions | None = None,
-    motion_options: MotionPlanOptions | None = None,
+    options: InspectionOptionsModel | None = None,
     progress: Progress | None = None,
+    sequencer: Sequencer = sequence_viewpoints,
 ) -> InspectionPlan:
     """Plan a complete inspection of ``part``.
 
@@ -113,11 +103,18 @@ def plan_inspection(
     cell : Cell, optional
         The robot cell holding the part; default: the KR 16-2 with the thermography tool and
         the part on the default fixture (``build_cell(load_robot("kr16_2"), part)``).
-    camera, coverage_options, motion_options : optional
-        Stage settings; each stage's defaults otherwise.
+    camera : Camera, optional
+        Default ``options.coverage.camera``.
+    options : InspectionOptionsModel, optional
+        Every stage's settings (``coverage``, ``motion``); each stage's defaults otherwise.
     progress : callable(stage, fraction, message), optional
         Overall progress in 0..1; ``stage`` is ``"coverage/<sub>"`` or ``"motion/<sub>"``.
+    sequencer : callable
+        The GTSP strategy handed to the motion stage (``planning.motion.plan_motion``).
     """
+    options = options or InspectionOptionsModel()
+    coverage_options, motion_options = options.coverage, options.motion
+    camera = camera or camera_from_schema(coverage_options.camera)
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     if cell is None:
@@ -132,45 +129,50 @@ def plan_inspection(
 
     t = time.perf_counter()
     refinement = None
-    if motion_options is not None and motion_options.refine_viewpoints:
+    if motion_options.refine_viewpoints:
         motion, refinement = _motion_refined(
-            part, cell, camera, coverage_options, coverage, motion_options, progress
+            cell, camera, coverage_options, coverage, motion_options, progress, sequencer
         )
         seconds["refinement"] = refinement.seconds
     else:
         motion = plan_motion(
-            coverage, cell, motion_options, progress=stage_progress(progress, "motion")
+            coverage,
+            cell,
+            motion_options,
+            progress=stage_progress(progress, "motion"),
+            sequencer=sequencer,
         )
     seconds["motion"] = time.perf_counter() - t
     seconds["total"] = time.perf_counter() - t0
-    name = getattr(part, "name", "part")
-    return InspectionPlan(name, cell, coverage, motion, seconds, refinement)
+    return InspectionPlan(part.name, cell, coverage, motion, seconds, refinement)
 
 
-def _tour_time(home: np.ndarray, qs: np.ndarray, limits: Any) -> float:
+def _tour_time(home: np.ndarray, qs: np.ndarray, limits: JointLimits) -> float:
     stops = [home, *np.asarray(qs), home]
     v, a = np.asarray(limits.velocity), np.asarray(limits.acceleration)
     return float(sum(joint_travel_time(p, q, v, a) for p, q in itertools.pairwise(stops)))
 
 
 def _motion_refined(
-    part: Any,
     cell: Cell,
-    camera: Camera | None,
-    coverage_options: CoverageOptions | None,
+    camera: Camera,
+    coverage_options: CoverageOptionsModel,
     coverage: CoverageResult,
-    motion_options: MotionPlanOptions,
+    motion_options: MotionOptionsModel,
     progress: Progress | None,
+    sequencer: Sequencer,
 ) -> tuple[MotionPlan, Refinement]:
     """``plan_motion`` with the coverage re-check wired in, and what the refinement did."""
-    keeper: CoverageKeeper = coverage_keeper(coverage, part, cell, camera, coverage_options)
+    keeper: CoverageKeeper = coverage_keeper(coverage, cell, camera, coverage_options)
     robot = cell.robot
-    gtsp: dict[str, Any] = {}
+    gtsp: dict[str, SequenceResult] = {}
+    started: list[float] = []
 
-    def sequencer(*args: Any, **kwargs: Any) -> Any:
+    def recording(*args: object, **kwargs: object) -> SequenceResult:
         # records the GTSP tour (the "before") and when refinement starts
-        seq = sequence_viewpoints(*args, **kwargs)
-        gtsp["result"], gtsp["t"] = seq, time.perf_counter()
+        seq = sequencer(*args, **kwargs)
+        gtsp["result"] = seq
+        started.append(time.perf_counter())
         return seq
 
     planned = [
@@ -197,7 +199,7 @@ def _motion_refined(
         cell,
         motion_options,
         progress=stage_progress(progress, "motion"),
-        sequencer=sequencer,
+        sequencer=recording,
         keeps_coverage=keeper,
         ik=ik,
     )
@@ -213,17 +215,6 @@ def _motion_refined(
         area_coverage_after=now.area_coverage,
         mean_emissivity_after=now.mean_emissivity,
         worst_face_ratio=now.worst_face_ratio,
-        seconds=max(0.0, end - gtsp.get("t", end)),
+        seconds=max(0.0, end - (started[-1] if started else end)),
         coverage_check_seconds=keeper.seconds,
-    )
-
-
-def options_from_schema(
-    model: InspectionOptionsModel,
-) -> tuple[Camera, CoverageOptions, MotionPlanOptions]:
-    """Camera and stage options from the API model."""
-    return (
-        camera_from_schema(model.coverage.camera),
-        CoverageOptions.from_schema(model.coverage),
-        MotionPlanOptions.from_schema(model.motion),
     )

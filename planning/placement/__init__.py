@@ -1,8 +1,10 @@
-"""Part placement search: poses on the fixture (offset, yaw, flip), each planned cheaply."""
+"""Part placement search: poses on the fixture (offset, yaw, flip), each planned cheaply.
+
+Options: ``api_schemas.coverage.PlacementOptionsModel``.
+"""
 
 from planning.placement.placement import (
     Placement,
-    PlacementOptions,
     PlacementResult,
     candidate_part_poses,
     place_part,
@@ -12,7 +14,6 @@ from planning.placement.placement import (
 
 __all__ = [
     "Placement",
-    "PlacementOptions",
     "PlacementResult",
     "candidate_part_poses",
     "place_part",

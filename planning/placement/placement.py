@@ -14,19 +14,18 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from api_schemas.coverage import PlacementOptionsModel
 from planning.camera import Camera
-from planning.coverage import CoverageOptions, CoverageResult, plan_coverage
+from planning.coverage import CoverageResult, plan_coverage
 from planning.errors import CellError, CoverageError
-from planning.viewpoints import CandidateOptions
 
 __all__ = [
     "Placement",
-    "PlacementOptions",
     "PlacementResult",
     "candidate_part_poses",
     "place_part",
@@ -35,24 +34,6 @@ __all__ = [
 ]
 
 Progress = Callable[[str, float, str], None]
-
-
-def _cheap() -> CoverageOptions:
-    # A quarter of the candidates, no set-cover improvement: placements are compared with the
-    # greedy only, the chosen one is planned in full afterwards.
-    return CoverageOptions(candidates=CandidateOptions(n_samples=80), improve=False)
-
-
-@dataclass(frozen=True)
-class PlacementOptions:
-    """Which placements to try and how cheaply to plan each."""
-
-    offsets_m: tuple[float, ...] = (-0.15, 0.0, 0.15)  # along world x (towards/away from A1)
-    yaws_rad: tuple[float, ...] = (0.0, math.pi / 2, math.pi, 3 * math.pi / 2)
-    flips: bool = True  # also upside down (180 deg about the part's x axis)
-    coverage: CoverageOptions = field(default_factory=_cheap)
-    view_cost: float = 0.004  # score per view (see module docstring)
-    travel_cost_per_s: float = 0.002  # score per second of estimated travel
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -82,7 +63,7 @@ class PlacementResult:
 
 
 def candidate_part_poses(
-    part: Any, support_point: np.ndarray, options: PlacementOptions
+    part: Any, support_point: np.ndarray, options: PlacementOptionsModel
 ) -> list[tuple[np.ndarray, float, float, bool]]:
     """(world_from_part, offset, yaw, flipped) for every combination, resting on the support."""
     out = []
@@ -116,7 +97,9 @@ def travel_estimate_s(result: CoverageResult, max_velocity: np.ndarray) -> float
     return total + float(np.max(np.abs(qs[cur] - qs[0]) / max_velocity))
 
 
-def placement_score(result: CoverageResult, travel_s: float, options: PlacementOptions) -> float:
+def placement_score(
+    result: CoverageResult, travel_s: float, options: PlacementOptionsModel
+) -> float:
     """The documented score (module docstring)."""
     return (
         result.area_coverage
@@ -130,7 +113,7 @@ def place_part(
     part: Any,
     cell: Any,
     camera: Camera | None = None,
-    options: PlacementOptions | None = None,
+    options: PlacementOptionsModel | None = None,
     progress: Progress | None = None,
 ) -> PlacementResult:
     """Try the placements of ``options`` with ``cell.with_part_pose``; the best score wins.
@@ -140,7 +123,7 @@ def place_part(
     and ``robot.limits.velocity``.
     """
     t0 = time.perf_counter()
-    options = options or PlacementOptions()
+    options = options or PlacementOptionsModel()
     base = np.asarray(cell.part_pose, dtype=np.float64)
     low = float(part.mesh.copy().apply_transform(base).vertices[:, 2].min())
     support = np.array([base[0, 3], base[1, 3], low])

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from api_schemas.kinds.sequence import SequenceResultModel
 from planning.errors import SequencingError
 from planning.sequencing import _kernels as K
 from planning.sequencing.travel_time import LimitsLike, travel_time_matrix
@@ -96,6 +97,16 @@ class SequenceResult:
     def branch_of(self, viewpoint: int) -> int:
         """Branch index chosen for viewpoint ``viewpoint``."""
         return self.branch_index[self.order.index(viewpoint)]
+
+    def to_schema(self) -> SequenceResultModel:
+        return SequenceResultModel(
+            order=[int(i) for i in self.order],
+            branch_index=[int(i) for i in self.branch_index],
+            q_sequence_rad=[[float(x) for x in q] for q in self.q_sequence],
+            cost_s=float(self.cost_s),
+            leg_times_s=[float(t) for t in self.leg_times_s],
+            method=str(self.method),
+        )
 
 
 @dataclass(frozen=True)

@@ -2,18 +2,18 @@
 
 Public surface::
 
-    time_parameterise(paths, limits, *, cell=None, dwell=None, options=TimingOptions()) -> Trajectory
+    time_parameterise(paths, limits, *, cell=None, dwell=None, options=None) -> Trajectory
     Trajectory  (frozen; segments, duration_s, motion_time_s, dwell_time_s, evaluate, sample)
     sample(trajectory, dt) -> (t, q, qd, qdd)        dt = 0.004 / 0.012 s (KUKA RSI cycles)
-    DwellSpec   (cold_frames_s, pulse_s, cooling_s, settle_s; defaults from the paper)
-    TimingOptions, Segment, scaled_limits
+    dwell_total_s, dwell_from_frames, Segment, scaled_limits
 
-ruckig is used locally (community edition): never its cloud API, never intermediate waypoints.
-Errors raise ``planning.errors.TimingError``.
+Options are ``api_schemas.motion.TimingOptionsModel`` and ``DwellModel`` (defaults from the
+paper). ruckig is used locally (community edition): never its cloud API, never intermediate
+waypoints. Errors raise ``planning.errors.TimingError``.
 """
 
-from planning.timing.dwell import DwellSpec
-from planning.timing.options import ScaledLimits, TimingOptions, scaled_limits
+from planning.timing.dwell import dwell_from_frames, dwell_total_s
+from planning.timing.options import ScaledLimits, scaled_limits
 from planning.timing.parameterise import time_parameterise, time_polyline, via_velocities
 from planning.timing.recheck import as_batch_checker
 from planning.timing.segment import Segment, dwell_segment, ruckig_segment
@@ -21,13 +21,13 @@ from planning.timing.trajectory import RSI_CYCLES_S, Trajectory, sample
 
 __all__ = [
     "RSI_CYCLES_S",
-    "DwellSpec",
     "ScaledLimits",
     "Segment",
-    "TimingOptions",
     "Trajectory",
     "as_batch_checker",
+    "dwell_from_frames",
     "dwell_segment",
+    "dwell_total_s",
     "ruckig_segment",
     "sample",
     "scaled_limits",

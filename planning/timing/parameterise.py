@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from api_schemas.motion import DwellModel, TimingOptionsModel
 from planning.errors import TimingError
-from planning.timing.dwell import DwellSpec
-from planning.timing.options import LimitsLike, ScaledLimits, TimingOptions, scaled_limits
+from planning.timing.dwell import dwell_total_s
+from planning.timing.options import LimitsLike, ScaledLimits, scaled_limits
 from planning.timing.recheck import BatchChecker, arc_length_subsample, as_batch_checker
 from planning.timing.segment import Segment, dwell_segment, ruckig_segment
 from planning.timing.trajectory import Trajectory
@@ -37,7 +38,7 @@ def _as_waypoints(path: Any) -> np.ndarray:
 
 
 def via_velocities(
-    waypoints: np.ndarray, limits: ScaledLimits, options: TimingOptions
+    waypoints: np.ndarray, limits: ScaledLimits, options: TimingOptionsModel
 ) -> np.ndarray:
     """Proposed pass-through velocities at the waypoints (zero at both ends).
 
@@ -97,7 +98,7 @@ def time_polyline(
     waypoints: np.ndarray,
     limits: ScaledLimits,
     checker: BatchChecker | None,
-    options: TimingOptions,
+    options: TimingOptionsModel,
     leg: int = 0,
 ) -> list[Segment]:
     """Segments from rest at ``waypoints[0]`` to rest at ``waypoints[-1]`` (see module doc)."""
@@ -140,7 +141,12 @@ def time_polyline(
 
 
 def _segment(
-    w: np.ndarray, vias: np.ndarray, i: int, limits: ScaledLimits, options: TimingOptions, leg: int
+    w: np.ndarray,
+    vias: np.ndarray,
+    i: int,
+    limits: ScaledLimits,
+    options: TimingOptionsModel,
+    leg: int,
 ) -> Segment:
     try:
         seg = ruckig_segment(
@@ -163,8 +169,8 @@ def time_parameterise(
     limits: LimitsLike,
     *,
     cell: Any = None,
-    dwell: DwellSpec | None = None,
-    options: TimingOptions | None = None,
+    dwell: DwellModel | None = None,
+    options: TimingOptionsModel | None = None,
 ) -> Trajectory:
     """Jerk-limited trajectory through one or more legs, stopping (and dwelling) between legs.
 
@@ -177,10 +183,10 @@ def time_parameterise(
         ``lower``/``upper`` rad, ``velocity`` rad/s, ``acceleration`` rad/s^2, ``jerk`` rad/s^3.
     cell : object with ``is_valid_many``/``is_valid``, a callable, or None
         Re-checks blended segments; without it the robot stops at every via point.
-    dwell : DwellSpec or None
+    dwell : DwellModel or None
         Stationary time inserted after every leg but the last (the arrival at each viewpoint
         of a closed tour home -> v1 -> ... -> vn -> home).
-    options : TimingOptions
+    options : TimingOptionsModel
 
     Returns
     -------
@@ -191,7 +197,7 @@ def time_parameterise(
     TimingError
         Bad input, legs that do not meet, or a segment ruckig cannot time.
     """
-    options = options or TimingOptions()
+    options = options or TimingOptionsModel()
     legs = [paths] if isinstance(paths, np.ndarray) or hasattr(paths, "waypoints") else list(paths)
     if not legs:
         raise TimingError("paths is empty: give at least one (k, n) waypoint array")
@@ -208,8 +214,8 @@ def time_parameterise(
         if previous_end is not None and np.max(np.abs(w[0] - previous_end)) > 1e-9:
             raise TimingError(f"leg {index} does not start where leg {index - 1} ends")
         segments.extend(time_polyline(w, lim, checker, options, leg=index))
-        if dwell is not None and index < len(legs) - 1 and dwell.total_s > 0.0:
-            segments.append(replace(dwell_segment(w[-1], dwell.total_s), leg=index))
+        if dwell is not None and index < len(legs) - 1 and dwell_total_s(dwell) > 0.0:
+            segments.append(replace(dwell_segment(w[-1], dwell_total_s(dwell)), leg=index))
         previous_end = w[-1]
     if not segments:
         assert previous_end is not None

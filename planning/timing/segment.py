@@ -42,7 +42,7 @@ class Segment:
         Jerk on each piece (0 on the last).
     synchronization : str
         ``"phase"`` when every sample lies on the straight line q_start -> q_end (within
-        ``TimingOptions.line_tolerance_rad``), ``"time"`` otherwise, ``"none"`` for dwells.
+        ``TimingOptionsModel.line_tolerance_rad``), ``"time"`` otherwise, ``"none"`` for dwells.
     ruckig_seconds : float
         Wall time of the ruckig calculation.
     leg : int

@@ -2,7 +2,6 @@
 filtered by line of sight, inverse kinematics (all branches) and cell collision checks."""
 
 from planning.viewpoints.candidates import (
-    CandidateOptions,
     CandidateSet,
     generate_candidates,
     view_directions,
@@ -12,7 +11,6 @@ from planning.viewpoints.sampling import sample_surface
 
 __all__ = [
     "DROP_REASONS",
-    "CandidateOptions",
     "CandidateSet",
     "ReachabilityReport",
     "filter_reachable",

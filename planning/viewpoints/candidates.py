@@ -7,42 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from api_schemas.coverage import CandidateOptionsModel
 from planning.camera import Camera, look_at, roll_about_axis
-from planning.errors import CoverageError
 from planning.viewpoints.sampling import sample_surface
 
-__all__ = ["CandidateOptions", "CandidateSet", "generate_candidates"]
-
-
-@dataclass(frozen=True)
-class CandidateOptions:
-    """How many candidate views and which variants to generate."""
-
-    # 400 surface samples put one sample per ~8 cm^2 of the 0.32 m^2 demo frame, well below
-    # the ~0.15 m^2 a single view covers, so the useful views are well represented.
-    n_samples: int = 400
-    # Tilts of the view axis away from the normal (rad): head-on, 20 and 40 deg for seeing
-    # round tubes and into corners, and for reaching views the head-on pose cannot (measured
-    # on the demo frame: the ceiling of the mean emissivity rises from 0.817 to 0.821).
-    tilts_rad: tuple[float, ...] = (0.0, float(np.deg2rad(20.0)), float(np.deg2rad(40.0)))
-    # Azimuths per non-zero tilt: 4 (the quadrants of the tangent plane).
-    n_tilt_azimuths: int = 4
-    # Rolls about the view axis (rad): the image footprint is not square and the wrist
-    # reaches some rolls only; 0 and 90 deg cover both frustum orientations.
-    rolls_rad: tuple[float, ...] = (0.0, float(np.pi / 2))
-    # Standoff as a fraction of the camera's ideal standoff (1.0 = ideal).
-    standoff_scale: float = 1.0
-    seed: int = 0  # sampling seed
-
-    def __post_init__(self) -> None:
-        if self.n_samples < 1:
-            raise CoverageError(f"CandidateOptions.n_samples must be >= 1, got {self.n_samples}")
-        if not self.tilts_rad or any(not 0 <= t < np.pi / 2 for t in self.tilts_rad):
-            raise CoverageError("CandidateOptions.tilts_rad must be non-empty, each in [0, pi/2)")
-        if not self.rolls_rad:
-            raise CoverageError("CandidateOptions.rolls_rad must not be empty")
-        if self.n_tilt_azimuths < 1:
-            raise CoverageError("CandidateOptions.n_tilt_azimuths must be >= 1")
+__all__ = ["CandidateSet", "generate_candidates"]
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -75,7 +44,7 @@ def _tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(n, u)
 
 
-def view_directions(normals: np.ndarray, options: CandidateOptions) -> np.ndarray:
+def view_directions(normals: np.ndarray, options: CandidateOptionsModel) -> np.ndarray:
     """(n, k, 3) unit directions from the sample to the eye: the normal and its tilts."""
     u, v = _tangent_basis(normals)
     dirs = []
@@ -91,7 +60,8 @@ def view_directions(normals: np.ndarray, options: CandidateOptions) -> np.ndarra
 def generate_candidates(
     mesh_world: trimesh.Trimesh,
     camera: Camera,
-    options: CandidateOptions = CandidateOptions(),
+    options: CandidateOptionsModel | None = None,
+    seed: int = 0,
     face_mask: np.ndarray | None = None,
 ) -> CandidateSet:
     """Candidate poses for the part mesh in the world frame.
@@ -99,8 +69,10 @@ def generate_candidates(
     Each of ``n_samples`` area-weighted surface samples yields one pose per (tilt direction,
     roll): the eye sits at ``standoff_scale * camera.ideal_standoff_m`` from the sample along
     the (tilted) normal, the optical axis aimed at the sample, image up towards world +z.
+    ``seed`` seeds the surface sampling.
     """
-    pts, nrm, faces = sample_surface(mesh_world, options.n_samples, options.seed, face_mask)
+    options = options or CandidateOptionsModel()
+    pts, nrm, faces = sample_surface(mesh_world, options.n_samples, seed, face_mask)
     dirs = view_directions(nrm, options)  # (n, k, 3)
     n, k = dirs.shape[:2]
     d = options.standoff_scale * camera.ideal_standoff_m

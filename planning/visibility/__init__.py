@@ -3,7 +3,6 @@
 from planning.visibility.raycast import OcclusionScene
 from planning.visibility.visibility import (
     Visibility,
-    VisibilityOptions,
     compute_visibility,
     visibility_matrix,
 )
@@ -11,7 +10,6 @@ from planning.visibility.visibility import (
 __all__ = [
     "OcclusionScene",
     "Visibility",
-    "VisibilityOptions",
     "compute_visibility",
     "visibility_matrix",
 ]

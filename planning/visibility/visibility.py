@@ -17,44 +17,14 @@ import numpy as np
 import scipy.sparse as sp
 import trimesh
 
+from api_schemas.coverage import VisibilityOptionsModel
 from planning.camera import Camera, Lamp
 from planning.emissivity import CosineFit
 from planning.errors import CoverageError
 from planning.visibility.culling import PointClusters
 from planning.visibility.raycast import OcclusionScene
 
-__all__ = ["Visibility", "VisibilityOptions", "compute_visibility", "visibility_matrix"]
-
-
-@dataclass(frozen=True)
-class VisibilityOptions:
-    """Tolerances and limits of the visibility test."""
-
-    # A face counts as measured only within 50 deg of its normal: beyond, the paper's fit is
-    # below 0.64 (25 % under the normal value) and the footprint is stretched > 1.55x, so the
-    # phase contrast of a defect is unreliable. On the demo frame this limit also makes the
-    # paper's pair of targets (85 % seen, mean 0.82) attainable: faces seen only at grazing
-    # angles no longer count as seen (with 75 deg the mean over seen faces tops out at 0.813).
-    max_incidence_rad: float = float(np.deg2rad(50.0))
-    # 0 disables the lamp test; e.g. 0.3 keeps only points inside the lamp's useful footprint.
-    min_relative_irradiance: float = 0.0
-    # The occlusion segment stops this far (relative + absolute, m) before the point, so the
-    # target triangle itself (and float32 rounding at ~1e-7 of the scene size) never counts.
-    occlusion_rel_tol: float = 1e-4
-    occlusion_abs_tol_m: float = 2e-4
-    # NumPy path only: poses per embree call; large batches amortise the Python call, memory
-    # stays < ~100 MB. The compiled path batches by ``ray_buffer`` instead.
-    chunk_size: int = 64
-    # Keep the cast rays (origins, directions, lengths) on the result: for benchmarks that
-    # replay them through raw embree; off by default (~60 bytes per ray).
-    keep_rays: bool = False
-    # Fused numba kernel for the per-point tests (same tests as the NumPy path, which stays
-    # the reference; the lamp test always runs in NumPy).
-    use_compiled: bool = True
-    # Rays per embree call on the compiled path (buffers ~44 bytes per ray). Measured on the
-    # demo frame (4.1 M rays), raw embree time / in-pipeline ray time: 0.97 at 32 k rays per
-    # call, 0.98 at 128 k, 1.00 at 512 k and 2 M; 512 k costs ~23 MB of buffers.
-    ray_buffer: int = 1 << 19
+__all__ = ["Visibility", "compute_visibility", "visibility_matrix"]
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -80,7 +50,7 @@ def _filter_one(
     normals: np.ndarray,
     camera: Camera,
     lamp: Lamp | None,
-    opts: VisibilityOptions,
+    opts: VisibilityOptionsModel,
     cos_max: float,
     counts: dict[str, int],
     clusters: PointClusters,
@@ -116,7 +86,7 @@ def compute_visibility(
     normals: np.ndarray | None = None,
     occluders: Sequence[trimesh.Trimesh] = (),
     lamp: Lamp | None = None,
-    options: VisibilityOptions = VisibilityOptions(),
+    options: VisibilityOptionsModel = VisibilityOptionsModel(),
     scene: OcclusionScene | None = None,
 ) -> Visibility:
     """Visibility of surface points from camera poses.
@@ -158,7 +128,7 @@ def _numpy_path(
     camera: Camera,
     model: Callable[[np.ndarray], np.ndarray],
     lamp: Lamp | None,
-    options: VisibilityOptions,
+    options: VisibilityOptionsModel,
     scene: OcclusionScene,
     clusters: PointClusters,
     cos_max: float,
@@ -216,7 +186,7 @@ def _compiled(
     poses: np.ndarray,
     camera: Camera,
     model: Callable[[np.ndarray], np.ndarray],
-    options: VisibilityOptions,
+    options: VisibilityOptionsModel,
     scene: OcclusionScene,
     clusters: PointClusters,
     cos_max: float,
@@ -406,7 +376,7 @@ def visibility_matrix(
     emissivity_model: Callable[[np.ndarray], np.ndarray] | None = None,
     *,
     occluders: Sequence[trimesh.Trimesh] = (),
-    options: VisibilityOptions = VisibilityOptions(),
+    options: VisibilityOptionsModel = VisibilityOptionsModel(),
 ) -> sp.csc_matrix:
     """(n_points, n_poses) csc float64 emissivity of each point from each pose (0 = not seen).
 

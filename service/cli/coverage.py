@@ -2,66 +2,31 @@
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
+import matplotlib
 import numpy as np
+import trimesh
 import typer
+from matplotlib.collections import PolyCollection
+from matplotlib.figure import Figure
 
-__all__ = ["load_part_arg", "register", "render_emission_map"]
+from api_schemas.coverage import CoverageOptionsModel
+from api_schemas.robot import CellSpecModel
+from planning.camera import camera_from_schema
+from planning.cell import CellSpec, build_cell
+from planning.coverage import plan_coverage
+from planning.errors import PlanningError
+from planning.placement import place_part
+from planning.robot import load_robot
+from service.cli.inputs import PART_HELP, load_part_arg, read_model
 
-_DEMOS = ("bicycle-frame", "plate", "tube")
-
-
-def load_part_arg(spec: str, units: str) -> Any:
-    """``demo:NAME`` or a mesh file path -> ``planning.parts.Part``."""
-    from planning import parts
-
-    if spec.startswith("demo:"):
-        name = spec[5:]
-        makers: dict[str, Callable[[], Any]] = {
-            "bicycle-frame": parts.bicycle_frame,
-            "plate": parts.plate,
-            "tube": parts.tube,
-        }
-        if name not in makers:
-            raise typer.BadParameter(
-                f"unknown demo part {name!r}; allowed: {', '.join(_DEMOS)}", param_hint="--part"
-            )
-        return makers[name]()
-    path = Path(spec)
-    if not path.is_file():
-        raise typer.BadParameter(f"no such mesh file: {path}", param_hint="--part")
-    return parts.load_part(path, "mm" if units == "mm" else "m")
+__all__ = ["register", "render_emission_map"]
 
 
-def _read_doc(path: Path) -> Any:
-    text = path.read_text()
-    if path.suffix.lower() in (".yaml", ".yml"):
-        import yaml
-
-        return yaml.safe_load(text) or {}
-    return json.loads(text)
-
-
-def _load_options(path: Path | None) -> Any:
-    from api_schemas.coverage import CoverageOptionsModel
-
-    return CoverageOptionsModel.model_validate({} if path is None else _read_doc(path))
-
-
-def _load_cell_spec(path: Path | None) -> Any:
-    from api_schemas.robot import CellSpecModel
-    from planning.cell import CellSpec
-
-    if path is None:
-        return CellSpec()
-    return CellSpec.from_schema(CellSpecModel.model_validate(_read_doc(path)))
-
-
-def _project(mesh: Any, axis: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _project(
+    mesh: trimesh.Trimesh, axis: np.ndarray, up: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     right = np.cross(up, axis)
     right /= np.linalg.norm(right)
     up2 = np.cross(axis, right)
@@ -72,7 +37,11 @@ def _project(mesh: Any, axis: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, n
 
 
 def render_emission_map(
-    mesh: Any, face_eps: np.ndarray, camera_positions: np.ndarray, path: Path, title: str
+    mesh: trimesh.Trimesh,
+    face_eps: np.ndarray,
+    camera_positions: np.ndarray,
+    path: Path,
+    title: str,
 ) -> None:
     """Two opposite views of the mesh, faces coloured by best emissivity (grey = unseen).
 
@@ -80,19 +49,14 @@ def render_emission_map(
     ----------
     mesh : trimesh.Trimesh in the world frame; face_eps (F,) float; camera_positions (n, 3) m.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import PolyCollection
-
     centred = np.asarray(mesh.vertices) - mesh.centroid
     axis = np.linalg.svd(centred, full_matrices=False)[2][2]  # thinnest direction of the part
     up = np.array([0.0, 0.0, 1.0])
     if abs(axis @ up) > 0.9:
         up = np.array([1.0, 0.0, 0.0])
-    cmap = plt.get_cmap("inferno").copy()
-    fig, axes = plt.subplots(1, 2, figsize=(15, 5.2), dpi=130)
+    cmap = matplotlib.colormaps["inferno"].copy()
+    fig = Figure(figsize=(15, 5.2), dpi=130)
+    axes = fig.subplots(1, 2)
     for ax, sign, name in zip(axes, (1.0, -1.0), ("front", "back"), strict=True):
         view = sign * axis  # viewer looks along +view
         xy, depth = _project(mesh, view, up)
@@ -125,11 +89,10 @@ def render_emission_map(
         ax.set_title(f"{name} view")
         ax.set_xlabel("m")
         ax.legend(loc="lower right", fontsize=8)
-    sm = plt.cm.ScalarMappable(cmap=cmap, norm=matplotlib.colors.Normalize(0.5, 0.85))
+    sm = matplotlib.cm.ScalarMappable(cmap=cmap, norm=matplotlib.colors.Normalize(0.5, 0.85))
     fig.colorbar(sm, ax=axes, label="best emissivity (grey: unseen)", shrink=0.85)
     fig.suptitle(title)
     fig.savefig(path)
-    plt.close(fig)
 
 
 def register(app: typer.Typer) -> None:
@@ -137,9 +100,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("coverage")
     def coverage_cmd(
-        part: str = typer.Option(
-            "demo:bicycle-frame", help="demo:bicycle-frame|demo:plate|demo:tube or a mesh file."
-        ),
+        part: str = typer.Option("demo:bicycle-frame", help=PART_HELP),
         units: str = typer.Option("m", help="Units of a mesh file: m or mm."),
         options: Path | None = typer.Option(
             None, help="CoverageOptionsModel as JSON or YAML (camera, emissivity, targets...)."
@@ -152,21 +113,12 @@ def register(app: typer.Typer) -> None:
         placement: bool = typer.Option(False, help="Search part placements first (slower)."),
     ) -> None:
         """Plan the views covering the part at the best directional emissivity."""
-        from pydantic import ValidationError
-
-        from planning.cell import build_cell
-        from planning.coverage import CoverageOptions, camera_from_schema, plan_coverage
-        from planning.errors import PlanningError
-        from planning.placement import place_part
-        from planning.robot import load_robot
-
-        if units not in ("m", "mm"):
-            raise typer.BadParameter("units must be 'm' or 'mm'", param_hint="--units")
+        model = read_model(CoverageOptionsModel, options, "--options")
+        layout = read_model(CellSpecModel, cell, "--cell")
+        the_part = load_part_arg(part, units)
+        cam = camera_from_schema(model.camera)
         try:
-            model = _load_options(options)
-            the_part = load_part_arg(part, units)
-            cam = camera_from_schema(model.camera)
-            the_cell = build_cell(load_robot("kr16_2"), the_part, spec=_load_cell_spec(cell))
+            the_cell = build_cell(load_robot("kr16_2"), the_part, spec=CellSpec.from_schema(layout))
             if placement:
                 best = place_part(the_part, the_cell, cam).best
                 the_cell = the_cell.with_part_pose(best.part_pose)
@@ -178,13 +130,10 @@ def register(app: typer.Typer) -> None:
                 the_part,
                 the_cell,
                 cam,
-                CoverageOptions.from_schema(model),
+                model,
                 progress=lambda s, f, m: typer.echo(f"[{s}] {m}") if f >= 1.0 else None,
             )
-        except ValidationError as exc:
-            typer.echo(f"error: invalid options: {exc}", err=True)
-            raise typer.Exit(code=2) from exc
-        except (PlanningError, OSError, ValueError) as exc:
+        except PlanningError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(code=2) from exc
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -196,7 +145,7 @@ def register(app: typer.Typer) -> None:
             res.face_best_emissivity,
             cams,
             png_path,
-            f"{getattr(the_part, 'name', part)}: {len(res.viewpoints)} views, "
+            f"{the_part.name}: {len(res.viewpoints)} views, "
             f"{100 * res.area_coverage:.1f} % seen, mean emissivity {res.mean_emissivity:.3f}",
         )
         typer.echo(

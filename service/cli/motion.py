@@ -4,94 +4,36 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 import typer
+from pydantic import ValidationError
 
-__all__ = ["load_coverage_viewpoints", "load_part", "register", "run_motion"]
+from api_schemas.coverage import CoverageResultModel
+from api_schemas.inspection import InspectionOptionsModel
+from api_schemas.motion import MotionOptionsModel
+from planning.cell import build_cell
+from planning.coverage import CoverageResult
+from planning.errors import PlanningError
+from planning.export.trajectory import trajectory_csv
+from planning.motion import MotionPlan, plan_motion
+from planning.pipeline import plan_inspection
+from planning.robot import load_robot
+from service.cli.inputs import PART_HELP, load_part_arg, read_model, read_pose
 
-_DEMOS = {"bicycle-frame": "bicycle_frame", "plate": "plate", "tube": "tube"}
-
-
-@dataclass(frozen=True)
-class _Viewpoint:
-    """A viewpoint rebuilt from coverage JSON (what plan_motion reads of it)."""
-
-    pose: np.ndarray
-    q: np.ndarray
-    q_branches: tuple[np.ndarray, ...]
-    target_point: np.ndarray
-
-
-@dataclass(frozen=True)
-class _Coverage:
-    viewpoints: tuple[_Viewpoint, ...]
+__all__ = ["load_coverage", "register", "run_motion"]
 
 
-def _pose_matrix(position: Any, quaternion_wxyz: Any) -> np.ndarray:
-    w, x, y, z = np.asarray(quaternion_wxyz, dtype=np.float64) / np.linalg.norm(quaternion_wxyz)
-    T = np.eye(4)
-    T[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    T[:3, 3] = position
-    return T
-
-
-def load_coverage_viewpoints(path: Path) -> _Coverage:
-    """Viewpoints of a ``CoverageResultModel`` JSON (or of an object with a ``coverage`` key,
-    e.g. an inspection plan) as written by ``thermoplan coverage``."""
-    from api_schemas.coverage import CoverageResultModel
-
-    data = json.loads(Path(path).read_text())
-    if isinstance(data, dict) and "coverage" in data and "viewpoints" not in data:
-        data = data["coverage"]
-    model = CoverageResultModel.model_validate(data)
-    vps = []
-    for vm in model.viewpoints:
-        q = np.asarray(vm.q, dtype=np.float64)
-        branches = tuple(np.asarray(b, dtype=np.float64) for b in vm.q_branches) or (q,)
-        pose = _pose_matrix(vm.pose.position, vm.pose.quaternion_wxyz)
-        vps.append(_Viewpoint(pose, q, branches, np.asarray(vm.target_point, dtype=np.float64)))
-    return _Coverage(tuple(vps))
-
-
-def load_part(spec: str, units: str = "m") -> Any:
-    """``demo:bicycle-frame`` | ``demo:plate`` | ``demo:tube`` | a mesh file (STL/OBJ/PLY)."""
-    import planning.parts as parts
-
-    if spec.startswith("demo:"):
-        name = spec.removeprefix("demo:")
-        if name not in _DEMOS:
-            raise typer.BadParameter(
-                f"unknown demo part {name!r}; allowed: {', '.join('demo:' + d for d in _DEMOS)}",
-                param_hint="--part",
-            )
-        return getattr(parts, _DEMOS[name])()
-    if units not in ("m", "mm"):
-        raise typer.BadParameter(f"units {units!r}: allowed are 'm' and 'mm'", param_hint="--units")
-    return parts.load_part(Path(spec), "m" if units == "m" else "mm")
-
-
-def _read_options(path: Path | None) -> Any:
-    from api_schemas.motion import MotionOptionsModel
-    from planning.motion import MotionPlanOptions
-
-    if path is None:
-        return MotionPlanOptions()
-    text = Path(path).read_text()
-    if path.suffix.lower() in (".yaml", ".yml"):
-        import yaml
-
-        data = yaml.safe_load(text) or {}
-    else:
-        data = json.loads(text)
-    return MotionPlanOptions.from_schema(MotionOptionsModel.model_validate(data))
+def load_coverage(path: Path) -> CoverageResult:
+    """The viewpoints of a ``CoverageResultModel`` JSON (or of an object with a ``coverage``
+    key, e.g. an inspection plan) as written by ``thermoplan coverage``."""
+    try:
+        data = json.loads(Path(path).read_text())
+        if isinstance(data, dict) and "coverage" in data and "viewpoints" not in data:
+            data = data["coverage"]
+        return CoverageResult.from_schema(CoverageResultModel.model_validate(data))
+    except (OSError, json.JSONDecodeError, ValidationError) as exc:
+        raise typer.BadParameter(f"not a coverage result: {exc}", param_hint="--coverage") from exc
 
 
 def run_motion(
@@ -107,35 +49,33 @@ def run_motion(
     part_pose: str | None = None,
 ) -> dict[str, float]:
     """Do what ``thermoplan motion`` does; returns the headline figures."""
-    from planning.cell import build_cell
-    from planning.motion import plan_motion
-    from planning.robot import load_robot
 
     def progress(stage: str, fraction: float, message: str) -> None:
         if not quiet:
             print(f"[{stage} {100 * fraction:5.1f} %] {message}", file=sys.stderr, flush=True)
 
-    plan_options = _read_options(options)
-    robot = load_robot("kr16_2")
-    the_part = load_part(part, units)
-    cell = build_cell(robot, the_part)
-    if part_pose is not None:
-        from api_schemas.common import Pose
-
-        pose = Pose.model_validate_json(part_pose)
-        cell = cell.with_part_pose(_pose_matrix(pose.position, pose.quaternion_wxyz))
+    motion_options = read_model(MotionOptionsModel, options, "--options")
+    pose = read_pose(part_pose, "--part-pose") if part_pose is not None else None
+    the_part = load_part_arg(part, units)
+    cell = build_cell(load_robot("kr16_2"), the_part)
+    if pose is not None:
+        cell = cell.with_part_pose(pose)
+    plan: MotionPlan
     if coverage is not None:
-        cov: Any = load_coverage_viewpoints(coverage)
+        plan = plan_motion(load_coverage(coverage), cell, motion_options, progress=progress)
     else:
-        from planning.coverage import plan_coverage
-
-        cov = plan_coverage(the_part, cell, progress=progress)
-    plan = plan_motion(cov, cell, plan_options, progress=progress)
+        # no coverage given: the whole planning chain on the part
+        plan = plan_inspection(
+            the_part,
+            cell=cell,
+            options=InspectionOptionsModel(motion=motion_options),
+            progress=progress,
+        ).motion
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(plan.to_schema().model_dump_json(indent=2) + "\n")
     if csv is not None:
         csv.parent.mkdir(parents=True, exist_ok=True)
-        plan.write_csv(csv, csv_period_s)
+        csv.write_text(trajectory_csv(plan.trajectory, csv_period_s))
     if plan.failures and not quiet:
         print(
             f"warning: {len(plan.failures)} of {plan.n_viewpoints} viewpoints skipped "
@@ -156,9 +96,9 @@ _HELP = (
     "Order the viewpoints (GTSP over IK branches), plan collision-free RRT-Connect transitions "
     "and time them with ruckig; write the MotionPlanModel JSON (api_schemas.motion) to --out "
     "and optionally the trajectory samples (t, q, qd) as CSV. Viewpoints come from --coverage "
-    "(JSON of `thermoplan coverage`) or, without it, from planning coverage on --part first. "
+    "(JSON of `thermoplan coverage`) or, without it, from the whole planning chain on --part. "
     "The cell is the default cell with --part at its default placement (the one the coverage "
-    "stage uses by default)."
+    "stage uses by default) unless --part-pose says otherwise."
 )
 
 
@@ -171,11 +111,7 @@ def register(app: typer.Typer) -> None:
         coverage: Path | None = typer.Option(
             None, "--coverage", exists=True, dir_okay=False, help="Coverage result JSON."
         ),
-        part: str = typer.Option(
-            "demo:bicycle-frame",
-            "--part",
-            help="demo:bicycle-frame|demo:plate|demo:tube or a mesh file.",
-        ),
+        part: str = typer.Option("demo:bicycle-frame", "--part", help=PART_HELP),
         units: str = typer.Option("m", "--units", help="Units of a mesh file: m or mm."),
         options: Path | None = typer.Option(
             None,
@@ -198,10 +134,6 @@ def register(app: typer.Typer) -> None:
             "(m); default: the cell's default placement.",
         ),
     ) -> None:
-        from pydantic import ValidationError
-
-        from planning.errors import PlanningError
-
         try:
             figures = run_motion(
                 coverage=coverage,
@@ -214,9 +146,6 @@ def register(app: typer.Typer) -> None:
                 quiet=quiet,
                 part_pose=part_pose,
             )
-        except ValidationError as err:
-            typer.echo(f"invalid input: {err}", err=True)
-            raise typer.Exit(2) from err
         except PlanningError as err:
             typer.echo(f"motion planning failed: {err}", err=True)
             raise typer.Exit(1) from err

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from planning.export.trajectory import trajectory_csv
 from planning.parts import bicycle_frame
 from planning.pipeline import InspectionPlan, plan_inspection
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
@@ -136,7 +137,7 @@ def run_demo(out_dir: Path, progress: Progress | None = None, seed: int = 0) -> 
     thick_json = out_dir / "thickness.json"
     thick_json.write_text(json.dumps(rows, indent=2))
     csv = out_dir / "trajectory_12ms.csv"
-    plan.motion.write_csv(csv, dt=0.012)
+    csv.write_text(trajectory_csv(plan.motion.trajectory, dt=0.012))
     files += [plan_json, thick_json, csv]
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
     return DemoResult(plan, tuple(rows), tuple(files))

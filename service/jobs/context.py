@@ -7,15 +7,15 @@ import threading
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from service.errors import JobCancelled, JobInputError
+from service.errors import JobCancelled
+from service.executor import make_executor
+from service.settings import Settings
 from service.store import ArtifactRecord, JobStore
+from service.store.blobs import BlobStore
 
-if TYPE_CHECKING:
-    from service.settings import Settings
-
-__all__ = ["JobCancelled", "JobContext", "JobInputError"]
+__all__ = ["JobContext"]
 
 
 @dataclass
@@ -35,9 +35,14 @@ class JobContext:
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     @property
+    def blobs(self) -> BlobStore:
+        """The service's files (parts, thermograms, artifacts)."""
+        return BlobStore(self.settings.data_dir)
+
+    @property
     def artifact_dir(self) -> Path:
-        # One folder per attempt: a re-run never overwrites files a reader might be serving.
-        return Path("artifacts") / self.job_id / str(self.attempt)
+        """This attempt's artifact folder, relative to the data folder."""
+        return self.blobs.artifact_dir(self.job_id, self.attempt)
 
     def progress(self, stage: str, fraction: float, message: str = "") -> None:
         """Record progress; raise ``JobCancelled`` if a cancel was requested or the lease lost."""
@@ -62,12 +67,7 @@ class JobContext:
 
     def add_artifact(self, name: str, media_type: str, data: bytes) -> None:
         """Write a result file; it becomes visible only when the job's final state commits."""
-        if "/" in name or name.startswith(".") or not name:
-            raise ValueError(f"artifact name must be a plain file name, got {name!r}")
-        rel = self.artifact_dir / name
-        path = self.settings.data_dir / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data)
+        rel = self.blobs.write_artifact(self.job_id, self.attempt, name, data)
         self.artifacts.append(
             ArtifactRecord(name, media_type, len(data), hashlib.sha256(data).hexdigest(), str(rel))
         )
@@ -76,8 +76,6 @@ class JobContext:
     def executor(self) -> Executor:
         """Process pool (or Dask) for inner parallel work such as FE runs."""
         if self._executor is None:
-            from service.executor import make_executor
-
             self._executor = make_executor(self.settings)
         return self._executor
 

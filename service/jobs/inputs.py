@@ -1,130 +1,147 @@
-"""Resolve what a job request references: the cell, an earlier coverage job, a thermogram."""
+"""Resolve what a job request references into domain objects: the part, the cell (with its
+camera), an earlier coverage or motion job, a thermogram. Service code resolves ids here and
+calls the domain's own ``from_schema``; it converts nothing itself.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from functools import cache
 
-import numpy as np
-
-from api_schemas.jobs import PartRef
-from service.jobs.context import JobContext, JobInputError
-from service.jobs.parts import load_job_part
+from api_schemas.coverage import CameraModel, CoverageOptionsModel, CoverageResultModel
+from api_schemas.inspection import InspectionPlanModel
+from api_schemas.kinds.coverage import CoverageJobRequest
+from api_schemas.motion import MotionPlanModel
+from api_schemas.parts import DemoPartRef, PartRef
+from api_schemas.resources import CellCreate
+from planning.camera import Camera, camera_from_schema
+from planning.cell import Cell, CellSpec, build_cell
+from planning.coverage import CoverageResult
+from planning.motion import MotionPlan
+from planning.parts import Part, demo_part, load_part
+from planning.robot import Robot, load_robot
+from service.errors import JobInputError
+from service.jobs.context import JobContext
+from service.store import JobRecord
+from thermal.io import read_thermogram
+from thermal.thermogram import Thermogram
 
 __all__ = [
-    "CoverageInput",
-    "cell_camera",
+    "SourcePlan",
     "load_cell",
     "load_coverage_job",
+    "load_job_part",
+    "load_motion_job",
     "load_part_and_cell",
     "load_thermogram",
+    "options_camera",
     "robot",
 ]
 
-_ROBOTS: dict[str, Any] = {}
 
-
-def robot(name: str = "kr16_2") -> Any:
+@cache
+def robot(name: str = "kr16_2") -> Robot:
     """The robot model (cached per worker process: loading parses the URDF)."""
-    if name not in _ROBOTS:
-        from planning.robot import load_robot
-
-        _ROBOTS[name] = load_robot(name)
-    return _ROBOTS[name]
+    return load_robot(name)
 
 
-def load_cell(cell_id: str | None, part: Any, ctx: JobContext) -> Any:
-    """``planning.cell.Cell`` for ``part``: the stored cell's layout, or the default cell."""
-    from api_schemas.resources import CellCreate
-    from planning.cell import CellSpec, build_cell
+def load_job_part(ref: PartRef, ctx: JobContext) -> Part:
+    """The part a request names: a demo part (cached per process) or an uploaded mesh."""
+    if isinstance(ref, DemoPartRef):
+        return demo_part(ref.demo)
+    rec = ctx.store.get_resource("part", ref.part_id)
+    if rec is None:
+        raise JobInputError(f"part.part_id: no part {ref.part_id} is stored (was it deleted?)")
+    body = rec.body
+    path = ctx.blobs.path("part", ref.part_id, body["file_type"])
+    return load_part(path, body["units"], file_type=body["file_type"], name=body["name"])
 
-    if cell_id is None:
-        return build_cell(robot(), part)
+
+def _stored_cell(cell_id: str, ctx: JobContext) -> CellCreate:
     rec = ctx.store.get_resource("cell", cell_id)
     if rec is None:
         raise JobInputError(f"cell_id: no cell {cell_id} is stored")
-    body = {k: v for k, v in rec.body.items() if k not in ("id", "created_at")}
-    cell = CellCreate(**body)
+    return CellCreate.model_validate(
+        {k: v for k, v in rec.body.items() if k not in ("id", "created_at")}
+    )
+
+
+def load_cell(cell_id: str | None, part: Part, ctx: JobContext) -> Cell:
+    """The cell holding ``part``: the stored cell's layout, or the default cell."""
+    if cell_id is None:
+        return build_cell(robot(), part)
+    cell = _stored_cell(cell_id, ctx)
     return build_cell(robot(cell.robot), part, spec=CellSpec.from_schema(cell.layout))
 
 
-@dataclass(frozen=True)
-class _Viewpoint:
-    pose: np.ndarray  # (4, 4) world_from_camera
-    q: np.ndarray  # (6,) rad
-    q_branches: tuple[np.ndarray, ...]
-
-
-@dataclass(frozen=True)
-class CoverageInput:
-    """What later stages read of a coverage result (``viewpoints`` with q and q_branches)."""
-
-    viewpoints: tuple[_Viewpoint, ...]
-    model: Any  # api_schemas.coverage.CoverageResultModel
-    part_ref: PartRef
-    cell_id: str | None
-
-
-def _pose(position: Any, quaternion_wxyz: Any) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    w, x, y, z = quaternion_wxyz
-    out = np.eye(4)
-    out[:3, :3] = Rotation.from_quat([x, y, z, w]).as_matrix()
-    out[:3, 3] = position
-    return out
-
-
-def cell_camera(cell_id: str | None, options: Any, ctx: JobContext) -> Any:
-    """``planning.camera.Camera``: the options' camera if set, else the cell's, else default."""
-    from planning.coverage import camera_from_schema
-
-    model = options.camera
-    if "camera" not in options.model_fields_set and cell_id is not None:
-        rec = ctx.store.get_resource("cell", cell_id)
-        if rec is not None and rec.body.get("camera") is not None:
-            from api_schemas.coverage import CameraModel
-
-            model = CameraModel.model_validate(rec.body["camera"])
-    return camera_from_schema(model)
-
-
-def load_coverage_job(job_id: str, ctx: JobContext) -> CoverageInput:
-    from api_schemas.coverage import CoverageResultModel
-    from api_schemas.jobs import CoverageJobRequest
-
-    rec = ctx.store.get_job(job_id)
-    if rec is None or rec.kind not in ("coverage", "inspection"):
-        raise JobInputError(f"coverage_job_id: no coverage job {job_id}")
-    if rec.state != "succeeded" or rec.result is None:
-        raise JobInputError(f"coverage_job_id: job {job_id} is {rec.state}, not succeeded")
-    result = rec.result["coverage"] if rec.kind == "inspection" else rec.result
-    model = CoverageResultModel.model_validate(result)
-    req = CoverageJobRequest.model_validate({**rec.request, "kind": "coverage", "options": {}})
-    vps = tuple(
-        _Viewpoint(
-            pose=_pose(v.pose.position, v.pose.quaternion_wxyz),
-            q=np.asarray(v.q, dtype=np.float64),
-            q_branches=tuple(np.asarray(b, dtype=np.float64) for b in v.q_branches),
-        )
-        for v in model.viewpoints
-    )
-    return CoverageInput(vps, model, req.part, req.cell_id)
-
-
-def load_part_and_cell(ref: PartRef, cell_id: str | None, ctx: JobContext) -> tuple[Any, Any]:
+def load_part_and_cell(ref: PartRef, cell_id: str | None, ctx: JobContext) -> tuple[Part, Cell]:
     ctx.progress("cell", 0.0, "loading the part and building the cell")
     part = load_job_part(ref, ctx)
     return part, load_cell(cell_id, part, ctx)
 
 
-def load_thermogram(thermogram_id: str, ctx: JobContext) -> Any:
-    from service.routers.thermograms import thermogram_path
-    from thermal.io import read_thermogram
+def options_camera(cell_id: str | None, options: CoverageOptionsModel, ctx: JobContext) -> Camera:
+    """The options' camera if they set one, else the stored cell's, else the default."""
+    model: CameraModel = options.camera
+    if "camera" not in options.model_fields_set and cell_id is not None:
+        stored = _stored_cell(cell_id, ctx).camera
+        if stored is not None:
+            model = stored
+    return camera_from_schema(model)
 
+
+def _source_job(field: str, job_id: str, kinds: tuple[str, ...], ctx: JobContext) -> JobRecord:
+    rec = ctx.store.get_job(job_id)
+    if rec is None or rec.kind not in kinds:
+        raise JobInputError(f"{field}: no {' or '.join(kinds)} job {job_id}")
+    if rec.state != "succeeded" or rec.result is None:
+        raise JobInputError(f"{field}: job {job_id} is {rec.state}, not succeeded")
+    return rec
+
+
+def _source_part(rec: JobRecord) -> tuple[PartRef, str | None]:
+    """The part and cell the job that produced a plan used (a coverage/inspection request)."""
+    req = CoverageJobRequest.model_validate({**rec.request, "kind": "coverage", "options": {}})
+    return req.part, req.cell_id
+
+
+class SourcePlan:
+    """An earlier job's plan with the part and cell it was made for."""
+
+    def __init__(self, rec: JobRecord, ctx: JobContext) -> None:
+        self.record = rec
+        self.part_ref, self.cell_id = _source_part(rec)
+        self.part, self.cell = load_part_and_cell(self.part_ref, self.cell_id, ctx)
+
+
+def load_coverage_job(job_id: str, ctx: JobContext) -> tuple[CoverageResult, SourcePlan]:
+    """The viewpoints of a succeeded coverage or inspection job, and its part and cell."""
+    rec = _source_job("coverage_job_id", job_id, ("coverage", "inspection"), ctx)
+    assert rec.result is not None
+    data = rec.result["coverage"] if rec.kind == "inspection" else rec.result
+    model = CoverageResultModel.model_validate({**data, "kind": "coverage"})
+    return CoverageResult.from_schema(model), SourcePlan(rec, ctx)
+
+
+def load_motion_job(job_id: str, ctx: JobContext) -> tuple[MotionPlan, SourcePlan]:
+    """The motion plan of a succeeded motion or inspection job, re-timed in its cell."""
+    rec = _source_job("motion_job_id", job_id, ("motion", "inspection"), ctx)
+    assert rec.result is not None
+    if rec.kind == "inspection":
+        model = InspectionPlanModel.model_validate({**rec.result, "kind": "inspection"}).motion
+    else:
+        model = MotionPlanModel.model_validate({**rec.result, "kind": "motion"})
+    if rec.kind == "motion":
+        cov_id = str(rec.request["coverage_job_id"])
+        source = SourcePlan(
+            _source_job("coverage_job_id", cov_id, ("coverage", "inspection"), ctx), ctx
+        )
+    else:
+        source = SourcePlan(rec, ctx)
+    return MotionPlan.from_schema(model, source.cell), source
+
+
+def load_thermogram(thermogram_id: str, ctx: JobContext) -> Thermogram:
     rec = ctx.store.get_resource("thermogram", thermogram_id)
     if rec is None:
         raise JobInputError(f"thermogram_id: no thermogram {thermogram_id} is stored")
-    return read_thermogram(
-        thermogram_path(ctx.settings.data_dir, thermogram_id, rec.body["file_type"])
-    )
+    return read_thermogram(ctx.blobs.path("thermogram", thermogram_id, rec.body["file_type"]))

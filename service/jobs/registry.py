@@ -1,7 +1,8 @@
 """The job-kind registry: every module in ``service.jobs.kinds`` defines one ``KIND``.
 
-Adding a kind (parameter optimisation, robot execution, ...) is one module there with a
-request model (``kind: Literal["name"]``), a result model and a ``run(request, ctx)``.
+A kind is one request model and one result model (``api_schemas.kinds.<kind>``) and one run
+function (``service.jobs.kinds.<kind>``); adding a kind is those two modules and nothing else.
+The registry checks that both sides name the same kinds with the same models.
 """
 
 from __future__ import annotations
@@ -11,12 +12,12 @@ import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
-from typing import TYPE_CHECKING, Annotated, Any, Union
+from typing import Any
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel
 
-if TYPE_CHECKING:
-    from service.jobs.context import JobContext
+from api_schemas.kinds import kind_models, request_union
+from service.jobs.context import JobContext
 
 __all__ = ["JobKind", "job_kinds", "job_request_union"]
 
@@ -36,7 +37,6 @@ class JobKind:
 def job_kinds() -> dict[str, JobKind]:
     """All registered kinds by name, discovered from ``service.jobs.kinds``, sorted."""
     package = importlib.import_module("service.jobs.kinds")
-
     found: dict[str, JobKind] = {}
     for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
@@ -46,13 +46,18 @@ def job_kinds() -> dict[str, JobKind]:
         if kind.name in found:
             raise RuntimeError(f"job kind {kind.name!r} is defined twice ({info.name})")
         found[kind.name] = kind
+    models = kind_models()
+    if set(found) != set(models):
+        raise RuntimeError(
+            f"job kinds differ: api_schemas.kinds has {sorted(models)}, service.jobs.kinds has "
+            f"{sorted(found)}"
+        )
+    for name, kind in found.items():
+        if (kind.request_model, kind.result_model) != (models[name].request, models[name].result):
+            raise RuntimeError(f"job kind {name!r}: service and api_schemas name other models")
     return dict(sorted(found.items()))
 
 
-@cache
 def job_request_union() -> Any:
     """The request body of ``POST /v1/jobs``: a union of the kinds' requests on ``kind``."""
-    models = tuple(k.request_model for k in job_kinds().values())
-    if len(models) == 1:
-        return models[0]
-    return Annotated[Union[models], Field(discriminator="kind")]  # noqa: UP007 - runtime tuple
+    return request_union()

@@ -74,7 +74,7 @@ def download_artifact(
     if etag_matches(if_none_match, etag):
         return Response(status_code=304, headers={"ETag": etag})
     return FileResponse(
-        st.settings.data_dir / art.path,
+        st.blobs.resolve(art.path),
         media_type=art.media_type,
         filename=art.name,
         headers={"ETag": etag},

@@ -1,12 +1,14 @@
 """``/v1/jobs``: jobs as long-running operations (AIP-151)."""
 
-import shutil
 import uuid
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, Depends, Header, Path, Query, Request, Response
+from starlette.datastructures import State
 
-from api_schemas.jobs import JOB_ID_PATTERN, Job, JobPage, JobState, StoredPartRef
+from api_schemas.jobs import JOB_ID_PATTERN, Job, JobPage, JobState
+from api_schemas.kinds._base import JobRequestBase
+from api_schemas.parts import StoredPartRef
 from service.auth import require
 from service.jobs.registry import job_kinds, job_request_union
 from service.problems import ApiError
@@ -40,7 +42,7 @@ def _job_response(rec: JobRecord, status: int = 200, retry_after: int = 1) -> Re
     )
 
 
-def _check_references(body: Any, st: Any) -> None:
+def _check_references(body: JobRequestBase, st: State) -> None:
     errors: list[dict[str, Any]] = []
     part = getattr(body, "part", None)
     if isinstance(part, StoredPartRef) and st.store.get_resource("part", part.part_id) is None:
@@ -79,11 +81,10 @@ def _check_references(body: Any, st: Any) -> None:
         )
 
 
-def _submit(req: Any, st: Any) -> JobRecord:
+def _submit(req: JobRequestBase, st: State) -> JobRecord:
     _check_references(req, st)
-    return st.store.create_job(
-        uuid.uuid4().hex, req.kind, req.model_dump(mode="json"), req.webhook_url
-    )
+    data = req.model_dump(mode="json")
+    return st.store.create_job(uuid.uuid4().hex, data["kind"], data, req.webhook_url)
 
 
 def build_router() -> APIRouter:
@@ -112,7 +113,7 @@ def build_router() -> APIRouter:
         _p: Any = Depends(require("write")),
     ) -> Response:
         st = state(request)
-        req: Any = body
+        req: JobRequestBase = body
         rec = await call_store(st.store, _submit, req, st)
         st.metrics_jobs_submitted.inc()
         return _job_response(rec, 202, st.settings.retry_after_s)
@@ -213,7 +214,7 @@ def build_router() -> APIRouter:
         if rec.state == "running":
             raise ApiError(409, f"job {job_id} is running; cancel it first", slug="job-running")
         st.store.delete_job(job_id)
-        shutil.rmtree(st.settings.data_dir / "artifacts" / job_id, ignore_errors=True)
+        st.blobs.remove_job(job_id)
         return Response(status_code=204)
 
     return router

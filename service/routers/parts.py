@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import os
 import time
 from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
@@ -22,8 +21,9 @@ from fastapi import (
 )
 
 from api_schemas.resources import PartModel, PartPage
+from planning.errors import PartError
+from planning.parts import load_part
 from service.auth import require
-from service.jobs.parts import part_path
 from service.problems import ApiError
 from service.routers.common import (
     IdempotencyKey,
@@ -34,18 +34,11 @@ from service.routers.common import (
     state,
 )
 
-__all__ = ["router", "write_atomic"]
+__all__ = ["router"]
 
 router = APIRouter(prefix="/v1/parts", tags=["parts"])
 PartId = Annotated[str, Path(pattern=r"^[0-9a-f]{64}$", description="sha256 of the file.")]
 _HDR = {"schema": {"type": "string"}}
-
-
-def write_atomic(path: FsPath, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + f".{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def _part_response(body: dict[str, Any], status: int) -> Response:
@@ -88,9 +81,6 @@ def upload_part(
     _key: str | None = Depends(IdempotencyKey),
     _p: Any = Depends(require("write")),
 ) -> Response:
-    from planning.errors import PartError
-    from planning.parts import load_part
-
     st = state(request)
     data = file.file.read()
     filename = file.filename or "part"
@@ -131,7 +121,7 @@ def upload_part(
         "warnings": list(part.warnings),
         "created_at": time.time(),
     }
-    write_atomic(part_path(st.settings.data_dir, digest, ftype), data)
+    st.blobs.put("part", data, ftype)
     rec, created = st.store.put_resource("part", digest, body)
     return _part_response(rec.body, 201 if created else 200)
 
@@ -210,7 +200,7 @@ def download_part(
     if etag_matches(if_none_match, etag):
         return Response(status_code=304, headers={"ETag": etag})
     return FileResponse(
-        part_path(st.settings.data_dir, part_id, rec.body["file_type"]),
+        st.blobs.path("part", part_id, rec.body["file_type"]),
         media_type="application/octet-stream",
         filename=f"{rec.body['name']}.{rec.body['file_type']}",
         headers={"ETag": etag},

@@ -20,17 +20,15 @@ from service.routers.common import (
     resource_page,
     state,
 )
-from service.routers.parts import write_atomic
+from thermal.errors import ThermalError
+from thermal.io import read_thermogram
+from thermal.thermogram import Thermogram
 
-__all__ = ["router", "thermogram_path"]
+__all__ = ["router"]
 
 router = APIRouter(prefix="/v1/thermograms", tags=["thermograms"])
 EXTENSIONS = ("h5", "hdf5", "npy", "npz", "tif", "tiff", "mat")
 _HDR = {"schema": {"type": "string"}}
-
-
-def thermogram_path(data_dir: FsPath, tid: str, file_type: str) -> FsPath:
-    return data_dir / "thermograms" / f"{tid}.{file_type}"
 
 
 def _bad_file(msg: str) -> ApiError:
@@ -43,10 +41,7 @@ def _bad_file(msg: str) -> ApiError:
     )
 
 
-def _inspect(data: bytes, ext: str) -> Any:
-    from thermal.errors import ThermalError
-    from thermal.io import read_thermogram
-
+def _inspect(data: bytes, ext: str) -> Thermogram:
     with tempfile.TemporaryDirectory() as tmp:
         path = FsPath(tmp) / f"upload.{ext}"
         path.write_bytes(data)
@@ -104,7 +99,7 @@ def upload_thermogram(
             "frame_rate_hz": rate,
             "created_at": time.time(),
         }
-        write_atomic(thermogram_path(st.settings.data_dir, digest, ext), data)
+        st.blobs.put("thermogram", data, ext)
         rec, created = st.store.put_resource("thermogram", digest, body)
         status = 201 if created else 200
     return Response(

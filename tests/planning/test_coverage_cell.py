@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel
 from planning.camera import Camera
 from planning.cell import build_cell
-from planning.coverage import CoverageOptions, plan_coverage
+from planning.coverage import plan_coverage
 from planning.parts import tube
 from planning.robot import load_robot
-from planning.viewpoints import CandidateOptions
 
 
 @pytest.mark.slow
@@ -21,7 +21,9 @@ def test_tube_in_the_real_cell_every_view_is_reachable_and_valid() -> None:
     part = tube()
     robot = load_robot("kr16_2")
     cell = build_cell(robot, part)
-    opts = CoverageOptions(candidates=CandidateOptions(n_samples=60, seed=5), time_limit_s=3.0)
+    opts = CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=60), seed=5, time_limit_s=3.0
+    )
     res = plan_coverage(part, cell, Camera(), opts)
     assert res.area_coverage >= 0.8
     assert len(res.viewpoints) <= res.stats.greedy_viewpoints
@@ -42,7 +44,7 @@ def test_cli_writes_schema_json_and_png(tmp_path: Path) -> None:
     from service.cli import app
 
     opts = tmp_path / "opts.yaml"
-    opts.write_text("n_samples: 40\ntilts_deg: [0.0]\ntime_limit_s: 2\n")
+    opts.write_text("candidates: {n_samples: 40, tilts_rad: [0.0]}\ntime_limit_s: 2\n")
     out = tmp_path / "res.json"
     r = CliRunner().invoke(
         app, ["coverage", "--part", "demo:tube", "--options", str(opts), "--out", str(out)]
@@ -62,7 +64,7 @@ def test_demo_frame_default_plan_beats_the_greedy() -> None:
 
     part = bicycle_frame()
     cell = build_cell(load_robot("kr16_2"), part)
-    opts = CoverageOptions(candidates=CandidateOptions(n_samples=150), time_limit_s=5.0)
+    opts = CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=150), time_limit_s=5.0)
     res = plan_coverage(part, cell, Camera(), opts)
     s = res.stats
     assert res.area_coverage >= 0.8

@@ -9,27 +9,28 @@ from typing import Any
 import numpy as np
 import pytest
 
+from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel
+from api_schemas.inspection import InspectionOptionsModel
+from api_schemas.motion import MotionOptionsModel
 from planning.camera import Camera
 from planning.cell import build_cell
 from planning.coverage import (
     CoverageKeeper,
-    CoverageOptions,
     CoverageResult,
     KeepOptions,
     coverage_keeper,
     plan_coverage,
 )
 from planning.coverage.plan import cell_occluders
-from planning.motion import MotionPlanOptions
+from planning.emissivity import emissivity_from_schema
 from planning.parts import plate, tube
 from planning.pipeline import plan_inspection
 from planning.robot import load_robot
 from planning.sequencing import joint_travel_time, tolerance_pose
-from planning.viewpoints import CandidateOptions
 from planning.visibility import compute_visibility
 
-OPTS = CoverageOptions(candidates=CandidateOptions(n_samples=40), time_limit_s=5.0)
-TUBE_OPTS = CoverageOptions(candidates=CandidateOptions(n_samples=60), time_limit_s=5.0)
+OPTS = CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=40), time_limit_s=5.0)
+TUBE_OPTS = CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=60), time_limit_s=5.0)
 
 
 @dataclass
@@ -47,7 +48,7 @@ def setup() -> Setup:
 
 
 def brute_force(
-    s: Setup, poses: list[np.ndarray], opts: CoverageOptions = OPTS
+    s: Setup, poses: list[np.ndarray], opts: CoverageOptionsModel = OPTS
 ) -> tuple[bool, float, float, np.ndarray]:
     """Verdict from the full emission map of ``poses``: a fresh scene, every face, no cache."""
     mesh = s.cell.world_mesh_of_part()
@@ -55,7 +56,7 @@ def brute_force(
         mesh,
         np.array(poses),
         Camera(),
-        opts.emissivity,
+        emissivity_from_schema(opts.emissivity),
         occluders=cell_occluders(s.cell),
         options=opts.visibility,
     )
@@ -76,7 +77,7 @@ def brute_force(
 def test_keeper_matches_brute_force_over_a_sequence_of_moves(setup: Setup) -> None:
     """Random moves inside and beyond the refinement tolerances, committed when kept: every
     verdict and its figures equal those of the brute-force map of all current poses."""
-    keeper = coverage_keeper(setup.coverage, setup.part, setup.cell, None, OPTS)
+    keeper = coverage_keeper(setup.coverage, setup.cell, None, OPTS)
     vps = setup.coverage.viewpoints
     poses = [vp.pose.copy() for vp in vps]
     rng = np.random.default_rng(3)
@@ -102,7 +103,7 @@ def test_keeper_matches_brute_force_over_a_sequence_of_moves(setup: Setup) -> No
 
 
 def test_identity_move_is_kept_and_changes_nothing(setup: Setup) -> None:
-    keeper = coverage_keeper(setup.coverage, setup.part, setup.cell, None, OPTS)
+    keeper = coverage_keeper(setup.coverage, setup.cell, None, OPTS)
     for i, vp in enumerate(setup.coverage.viewpoints):
         v, (rows, vals) = keeper.check(i, vp.pose)
         assert v.kept and v.n_faces_below == 0 and v.worst_face_ratio == pytest.approx(1.0)
@@ -115,7 +116,7 @@ def test_identity_move_is_kept_and_changes_nothing(setup: Setup) -> None:
 
 
 def test_camera_turned_away_is_rejected(setup: Setup) -> None:
-    keeper = coverage_keeper(setup.coverage, setup.part, setup.cell, None, OPTS)
+    keeper = coverage_keeper(setup.coverage, setup.cell, None, OPTS)
     for i, vp in enumerate(setup.coverage.viewpoints):
         away = vp.pose.copy()
         away[:3, :3] = vp.pose[:3, :3] @ np.diag([1.0, -1.0, -1.0])  # view axis reversed
@@ -131,7 +132,7 @@ def test_camera_turned_away_is_rejected(setup: Setup) -> None:
 def test_keep_fraction_zero_still_holds_the_plan_targets(setup: Setup) -> None:
     """With no per-face requirement, a move is judged by coverage and mean emissivity alone."""
     keeper: CoverageKeeper = coverage_keeper(
-        setup.coverage, setup.part, setup.cell, None, OPTS, KeepOptions(face_keep_fraction=0.0)
+        setup.coverage, setup.cell, None, OPTS, KeepOptions(face_keep_fraction=0.0)
     )
     vp = setup.coverage.viewpoints[0]
     away = vp.pose.copy()
@@ -163,12 +164,13 @@ def test_refined_inspection_is_shorter_and_keeps_every_face(tube_setup: Setup) -
     recomputed from the refined poses keeps every face at >= 95 % of its planned best and the
     targets."""
     s = tube_setup
-    off = plan_inspection(s.part, cell=s.cell, coverage_options=TUBE_OPTS)
+    off = plan_inspection(s.part, cell=s.cell, options=InspectionOptionsModel(coverage=TUBE_OPTS))
     on = plan_inspection(
         s.part,
         cell=s.cell,
-        coverage_options=TUBE_OPTS,
-        motion_options=MotionPlanOptions(refine_viewpoints=True),
+        options=InspectionOptionsModel(
+            coverage=TUBE_OPTS, motion=MotionOptionsModel(refine_viewpoints=True)
+        ),
     )
     ref = on.refinement
     assert off.refinement is None and ref is not None

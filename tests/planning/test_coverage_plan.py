@@ -9,12 +9,16 @@ import numpy as np
 import pytest
 import trimesh
 
-from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
+from api_schemas.coverage import (
+    CandidateOptionsModel,
+    CoverageOptionsModel,
+    CoverageResultModel,
+    VisibilityOptionsModel,
+)
 from planning.camera import Camera
-from planning.coverage import CoverageOptions, plan_coverage
+from planning.coverage import CoverageResult, plan_coverage
 from planning.emissivity import CosineFit
-from planning.viewpoints import CandidateOptions
-from planning.visibility import VisibilityOptions, visibility_matrix
+from planning.visibility import visibility_matrix
 
 
 class _ReachAll:
@@ -24,15 +28,21 @@ class _ReachAll:
         return [np.full(6, 0.1), np.full(6, -0.1)]
 
 
-def _cell(pose: np.ndarray | None = None) -> SimpleNamespace:
+_MESH: dict[str, trimesh.Trimesh] = {}
+
+
+def _cell(pose: np.ndarray | None = None, mesh: trimesh.Trimesh | None = None) -> SimpleNamespace:
+    T = np.eye(4) if pose is None else pose
     return SimpleNamespace(
         robot=_ReachAll(),
-        part_pose=np.eye(4) if pose is None else pose,
+        part_pose=T,
         is_valid_many=lambda qs: np.ones(len(qs), dtype=bool),
+        world_mesh_of_part=lambda: (mesh or _MESH["part"]).copy().apply_transform(T),
     )
 
 
 def _part(mesh: trimesh.Trimesh) -> SimpleNamespace:
+    _MESH["part"] = mesh
     return SimpleNamespace(mesh=mesh)
 
 
@@ -43,9 +53,10 @@ def _cube() -> trimesh.Trimesh:
 
 def test_cube_under_40_degree_limit_needs_a_view_per_face() -> None:
     cube = _cube()
-    opts = CoverageOptions(
-        candidates=CandidateOptions(n_samples=80, tilts_rad=(0.0, np.deg2rad(20)), seed=1),
-        visibility=VisibilityOptions(max_incidence_rad=np.deg2rad(40)),
+    opts = CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=80, tilts_rad=(0.0, np.deg2rad(20))),
+        seed=1,
+        visibility=VisibilityOptionsModel(max_incidence_rad=np.deg2rad(40)),
         target_coverage=0.83,  # five of the six faces (each is 1/6 of the area)
         target_mean_emissivity=0.0,
         time_limit_s=5.0,
@@ -70,8 +81,9 @@ def test_plate_head_on_best_emissivity_is_the_normal_value() -> None:
     plate = trimesh.creation.box(extents=[0.3, 0.2, 0.003]).subdivide().subdivide().subdivide()
     up = np.eye(4)
     up[:3, 3] = [0.5, 0.2, 0.3]  # arbitrary part pose in the world
-    opts = CoverageOptions(
-        candidates=CandidateOptions(n_samples=40, seed=2),
+    opts = CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=40),
+        seed=2,
         target_coverage=0.9,  # top and bottom (the sides are thin)
         target_mean_emissivity=0.84,
         time_limit_s=5.0,
@@ -85,8 +97,9 @@ def test_plate_head_on_best_emissivity_is_the_normal_value() -> None:
 
 def test_result_map_matches_an_independent_visibility_recomputation() -> None:
     cube = _cube()
-    opts = CoverageOptions(
-        candidates=CandidateOptions(n_samples=60, seed=4),
+    opts = CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=60),
+        seed=4,
         target_coverage=0.8,
         target_mean_emissivity=0.8,
         time_limit_s=5.0,
@@ -113,16 +126,12 @@ def test_result_map_matches_an_independent_visibility_recomputation() -> None:
     ]
 
 
-def test_schema_round_trip_and_options_from_schema() -> None:
+def test_schema_round_trip_gives_back_real_viewpoints() -> None:
     cube = _cube()
-    model = CoverageOptionsModel(
-        n_samples=30, tilts_deg=[0.0], rolls_deg=[0.0], max_incidence_deg=60, time_limit_s=3
-    )
-    opts = CoverageOptions.from_schema(model)
-    assert opts.candidates.n_samples == 30
-    assert opts.visibility.max_incidence_rad == pytest.approx(np.deg2rad(60))
-    assert CoverageOptions.from_schema(CoverageOptionsModel()) == CoverageOptions(
-        emissivity=CoverageOptions.from_schema(CoverageOptionsModel()).emissivity
+    opts = CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=30, tilts_rad=(0.0,), rolls_rad=(0.0,)),
+        visibility=VisibilityOptionsModel(max_incidence_rad=np.deg2rad(60)),
+        time_limit_s=3,
     )
     res = plan_coverage(_part(cube), _cell(), Camera(), opts)
     doc = res.to_schema().model_dump_json()
@@ -138,6 +147,15 @@ def test_schema_round_trip_and_options_from_schema() -> None:
 
     R = Rotation.from_quat(q, scalar_first=True).as_matrix()
     np.testing.assert_allclose(R, res.viewpoints[0].pose[:3, :3], atol=1e-9)
+    # from_schema gives real viewpoints back: poses, branches, seen faces, the emission map
+    again = CoverageResult.from_schema(back)
+    for a, b in zip(again.viewpoints, res.viewpoints, strict=True):
+        np.testing.assert_allclose(a.pose, b.pose, atol=1e-12)
+        assert len(a.q_branches) == len(b.q_branches)
+        np.testing.assert_array_equal(a.seen_faces, b.seen_faces)
+        np.testing.assert_allclose(a.emissivity, b.emissivity, atol=1e-5)
+    np.testing.assert_allclose(again.face_best_emissivity, res.face_best_emissivity, atol=1e-5)
+    assert again.stats == res.stats
 
 
 def test_cell_boxes_become_occluders_that_block_the_view() -> None:
@@ -160,9 +178,7 @@ def test_emissivity_specs_and_option_errors() -> None:
     from pydantic import ValidationError
 
     from api_schemas.coverage import EmissivityModelSpec
-    from planning.coverage import emissivity_from_schema
-    from planning.emissivity import FresnelDielectric, TableModel
-    from planning.errors import CoverageError
+    from planning.emissivity import FresnelDielectric, TableModel, emissivity_from_schema
 
     t = np.deg2rad([0.0, 30.0, 60.0])
     np.testing.assert_allclose(emissivity_from_schema(EmissivityModelSpec())(t), CosineFit()(t))
@@ -174,9 +190,11 @@ def test_emissivity_specs_and_option_errors() -> None:
     assert isinstance(tab, TableModel) and tab(np.deg2rad(30.0)) == pytest.approx(0.75)
     with pytest.raises(ValidationError, match="angles_deg"):
         EmissivityModelSpec(kind="table")
-    with pytest.raises(CoverageError, match="target_coverage"):
-        CoverageOptions(target_coverage=1.5)
-    with pytest.raises(CoverageError, match="n_samples"):
-        CandidateOptions(n_samples=0)
+    with pytest.raises(ValidationError, match="target_coverage"):
+        CoverageOptionsModel(target_coverage=1.5)
+    with pytest.raises(ValidationError, match="n_samples"):
+        CandidateOptionsModel(n_samples=0)
+    with pytest.raises(ValidationError, match="tilts_rad"):
+        CandidateOptionsModel(tilts_rad=(0.0, 1.6))
     with pytest.raises(ValidationError):
         CoverageOptionsModel(unknown_field=1)  # type: ignore[call-arg]

@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from api_schemas.motion import TransitionOptionsModel
 from planning.errors import MotionError
-from planning.motion import MotionOptions, densify, plan_transition, tool_metric
+from planning.motion import densify, plan_transition, tool_metric
 from planning.timing import time_parameterise
 
 
@@ -41,11 +42,11 @@ def _pairs(cell, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
 
 @pytest.mark.slow
 def test_transitions_in_the_demo_cell_are_collision_free_when_rechecked_finer(cell) -> None:
-    options = MotionOptions(seed=1)
+    options = TransitionOptionsModel()
     w = tool_metric(cell.robot)
     methods = set()
     for k, (a, b) in enumerate(_pairs(cell, 6, seed=3)):
-        path = plan_transition(cell, a, b, options, which=f"pair {k}")
+        path = plan_transition(cell, a, b, options, seed=1, which=f"pair {k}")
         methods.add(path.stats.method)
         dense = densify(path.waypoints, options.recheck_resolution_m / 4, w)
         assert cell.is_valid_many(dense).all(), f"pair {k}: path collides between checks"
@@ -60,7 +61,7 @@ def test_timed_transitions_respect_limits_and_stay_valid(cell) -> None:
     rng = np.random.default_rng(8)
     for k in range(3):
         goal = _valid_near(cell, rng, np.asarray(cell.robot.home), 1.2)
-        legs.append(plan_transition(cell, q, goal, MotionOptions(seed=k)))
+        legs.append(plan_transition(cell, q, goal, seed=k))
         q = goal
     traj = time_parameterise(legs, lim, cell=cell)
     _, qs, _, _ = traj.sample(0.004)
@@ -86,7 +87,8 @@ def test_goal_in_collision_in_the_demo_cell_fails_explicitly(cell) -> None:
 def test_refined_viewpoints_are_reached_exactly_and_shorten_the_estimate(cell) -> None:
     from types import SimpleNamespace
 
-    from planning.motion import MotionPlanOptions, plan_motion
+    from api_schemas.motion import MotionOptionsModel
+    from planning.motion import plan_motion
 
     robot = cell.robot
     rng = np.random.default_rng(4)
@@ -101,11 +103,11 @@ def test_refined_viewpoints_are_reached_exactly_and_shorten_the_estimate(cell) -
             )
         )
     coverage = SimpleNamespace(viewpoints=tuple(vps))
-    base = plan_motion(coverage, cell, MotionPlanOptions(sequencing_time_limit_s=1.0))
+    base = plan_motion(coverage, cell, MotionOptionsModel(sequencing_time_limit_s=1.0))
     refined = plan_motion(
         coverage,
         cell,
-        MotionPlanOptions(sequencing_time_limit_s=1.0, refine_viewpoints=True),
+        MotionOptionsModel(sequencing_time_limit_s=1.0, refine_viewpoints=True),
         keeps_coverage=lambda i, pose: True,
     )
     assert refined.sequence_cost_s <= base.sequence_cost_s + 1e-9

@@ -10,8 +10,8 @@ import pytest
 
 from api_schemas.motion import MotionOptionsModel, MotionPlanModel
 from planning.errors import MotionError
-from planning.motion import MotionPlanOptions, densify, plan_motion
-from planning.timing import DwellSpec, TimingOptions
+from planning.export.trajectory import trajectory_csv
+from planning.motion import MotionPlan, densify, plan_motion
 
 V = np.radians([156.0, 156.0, 156.0, 330.0, 330.0, 615.0])
 LIMITS = SimpleNamespace(
@@ -55,7 +55,7 @@ def _coverage(rng: np.random.Generator, n: int = 6) -> SimpleNamespace:
 @pytest.fixture(scope="module")
 def planned() -> tuple[SimpleNamespace, object]:
     coverage = _coverage(np.random.default_rng(11))
-    options = MotionPlanOptions(seed=2, sequencing_time_limit_s=2.0)
+    options = MotionOptionsModel(seed=2, sequencing_time_limit_s=2.0)
     return coverage, plan_motion(coverage, BoxCell(), options)
 
 
@@ -112,29 +112,35 @@ def test_schema_round_trip_and_options(planned) -> None:
     )
     assert sum(data["segment_durations_s"]) == pytest.approx(plan.cycle_time_s)
     assert "samples" not in text  # controller samples are a separate export
-    options = MotionPlanOptions.from_schema(MotionOptionsModel.model_validate(data["options"]))
-    assert options == plan.options
+    assert MotionOptionsModel.model_validate(data["options"]) == plan.options
 
 
-def test_options_from_schema_applies_every_field() -> None:
-    model = MotionOptionsModel.model_validate(
-        {
-            "seed": 5,
-            "transition": {"resolution_m": 0.01, "recheck_resolution_m": 0.002},
-            "timing": {"speed_override": 0.5, "pass_through": False},
-            "dwell": {"pulse_s": 2.0, "cooling_s": 10.0},
+def test_from_schema_re_times_the_stored_legs_exactly(planned) -> None:
+    _, plan = planned
+    back = MotionPlan.from_schema(
+        MotionPlanModel.model_validate_json(plan.to_schema().model_dump_json()), BoxCell()
+    )
+    assert back.order == plan.order and back.branch_index == plan.branch_index
+    assert back.cycle_time_s == pytest.approx(plan.cycle_time_s, abs=1e-12)
+    t = np.linspace(0.0, plan.cycle_time_s, 997)
+    np.testing.assert_allclose(
+        back.trajectory.evaluate(t)[1], plan.trajectory.evaluate(t)[1], atol=1e-12
+    )
+    # a plan re-timed with other limits does not reproduce the stored one: refused
+    slow = plan.to_schema().model_copy(
+        update={
+            "options": plan.options.model_copy(
+                update={"timing": plan.options.timing.model_copy(update={"speed_override": 0.5})}
+            )
         }
     )
-    options = MotionPlanOptions.from_schema(model)
-    assert options.transition.resolution_m == 0.01 and options.transition.seed == 5
-    assert options.timing == TimingOptions(speed_override=0.5, pass_through=False)
-    assert options.dwell == DwellSpec(pulse_s=2.0, cooling_s=10.0)
-    assert MotionPlanOptions.from_schema(options.to_schema()) == options
+    with pytest.raises(MotionError, match="re-timing"):
+        MotionPlan.from_schema(slow, BoxCell())
 
 
 def test_csv_export_at_12_ms(planned) -> None:
     _, plan = planned
-    text = plan.samples_csv(0.012)
+    text = trajectory_csv(plan.trajectory, 0.012)
     lines = text.strip().splitlines()
     assert lines[0].startswith("t_s,q1_rad") and lines[0].count(",") == 12
     assert len(lines) - 1 == int(np.ceil(plan.cycle_time_s / 0.012 - 1e-9)) + 1
@@ -144,8 +150,8 @@ def test_csv_export_at_12_ms(planned) -> None:
 
 def test_same_seed_same_plan() -> None:
     coverage = _coverage(np.random.default_rng(3), n=4)
-    a = plan_motion(coverage, BoxCell(), MotionPlanOptions(seed=1, sequencing_time_limit_s=1.0))
-    b = plan_motion(coverage, BoxCell(), MotionPlanOptions(seed=1, sequencing_time_limit_s=1.0))
+    a = plan_motion(coverage, BoxCell(), MotionOptionsModel(seed=1, sequencing_time_limit_s=1.0))
+    b = plan_motion(coverage, BoxCell(), MotionOptionsModel(seed=1, sequencing_time_limit_s=1.0))
     assert a.order == b.order and a.branch_index == b.branch_index
     for la, lb in zip(a.legs, b.legs, strict=True):
         assert np.array_equal(la.path.waypoints, lb.path.waypoints)
@@ -156,12 +162,12 @@ def test_unreachable_viewpoint_is_skipped_and_reported_or_raises() -> None:
     coverage = _coverage(np.random.default_rng(4), n=3)
     blocked = SimpleNamespace(q=CENTRE, q_branches=(CENTRE,))  # inside the obstacle
     vps = SimpleNamespace(viewpoints=(*coverage.viewpoints, blocked))
-    plan = plan_motion(vps, BoxCell(), MotionPlanOptions(sequencing_time_limit_s=1.0))
+    plan = plan_motion(vps, BoxCell(), MotionOptionsModel(sequencing_time_limit_s=1.0))
     assert sorted(plan.order) == [0, 1, 2]
     assert [f.viewpoint for f in plan.failures] == [3]
     assert "collision-free" in plan.failures[0].reason
     with pytest.raises(MotionError, match="viewpoint 3"):
-        plan_motion(vps, BoxCell(), MotionPlanOptions(on_failure="raise"))
+        plan_motion(vps, BoxCell(), MotionOptionsModel(on_failure="raise"))
 
 
 def test_progress_is_reported_from_0_to_1() -> None:
@@ -174,13 +180,13 @@ def test_progress_is_reported_from_0_to_1() -> None:
 def test_refinement_needs_a_coverage_check_and_moves_poses_when_given() -> None:
     coverage = _coverage(np.random.default_rng(6), n=2)
     with pytest.raises(MotionError, match="keeps_coverage"):
-        plan_motion(coverage, BoxCell(), MotionPlanOptions(refine_viewpoints=True))
+        plan_motion(coverage, BoxCell(), MotionOptionsModel(refine_viewpoints=True))
 
 
 def test_pose_quaternions_round_trip(rng: np.random.Generator) -> None:
     from scipy.spatial.transform import Rotation
 
-    from planning.motion.plan_schema import _pose
+    from planning.robot.poses import pose_from_schema, pose_to_schema
 
     rotations = [
         *Rotation.random(50, random_state=1).as_matrix(),
@@ -192,8 +198,9 @@ def test_pose_quaternions_round_trip(rng: np.random.Generator) -> None:
         T = np.eye(4)
         T[:3, :3] = R
         T[:3, 3] = rng.normal(size=3)
-        pose = _pose(T)
+        pose = pose_to_schema(T)
         w, x, y, z = pose.quaternion_wxyz
         back = Rotation.from_quat([x, y, z, w]).as_matrix()
         assert np.allclose(back, R, atol=1e-12) and w >= 0
         assert np.allclose(pose.position, T[:3, 3])
+        assert np.allclose(pose_from_schema(pose), T, atol=1e-12)

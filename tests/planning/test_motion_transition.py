@@ -12,10 +12,11 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
+from api_schemas.motion import TransitionOptionsModel
 from planning.errors import MotionError
 from planning.motion import (
-    MotionOptions,
     densify,
     joint_lever_arms,
     plan_transition,
@@ -56,8 +57,8 @@ def test_free_straight_line_is_taken_directly() -> None:
 
 
 def test_path_around_obstacle_is_collision_free_at_a_finer_resolution() -> None:
-    options = MotionOptions(seed=7)
-    path = plan_transition(WALL, A, B, options)
+    options = TransitionOptionsModel()
+    path = plan_transition(WALL, A, B, options, seed=7)
     assert path.stats.method == "rrt_connect" and path.stats.planner == "RRTConnect"
     assert np.array_equal(path.waypoints[0], A) and np.array_equal(path.waypoints[-1], B)
     dense = densify(path.waypoints, options.recheck_resolution_m / 10)
@@ -71,10 +72,10 @@ def test_path_around_obstacle_is_collision_free_at_a_finer_resolution() -> None:
 
 
 def test_same_seed_same_path_different_seed_different_path() -> None:
-    first = plan_transition(WALL, A, B, MotionOptions(seed=3))
-    again = plan_transition(WALL, A, B, MotionOptions(seed=3))
+    first = plan_transition(WALL, A, B, seed=3)
+    again = plan_transition(WALL, A, B, seed=3)
     assert np.array_equal(first.waypoints, again.waypoints)
-    others = [plan_transition(WALL, A, B, MotionOptions(seed=s)).waypoints for s in (4, 5, 6)]
+    others = [plan_transition(WALL, A, B, seed=s).waypoints for s in (4, 5, 6)]
     assert any(
         o.shape != first.waypoints.shape or not np.array_equal(o, first.waypoints) for o in others
     )
@@ -107,16 +108,18 @@ def test_unreachable_goal_times_out_with_the_time_spent() -> None:
 
     cell = Shell(np.full(6, 9.0), np.full(6, 0.1))
     with pytest.raises(MotionError, match="timeout") as info:
-        plan_transition(cell, A, B, MotionOptions(time_limit_s=0.3))
+        plan_transition(cell, A, B, TransitionOptionsModel(time_limit_s=0.3))
     assert info.value.seconds >= 0.3  # type: ignore[attr-defined]
     assert "0.3 s limit" in info.value.why  # type: ignore[attr-defined]
 
 
 def test_options_are_validated() -> None:
-    with pytest.raises(MotionError, match="recheck_resolution_m"):
-        MotionOptions(resolution_m=0.01, recheck_resolution_m=0.02)
-    with pytest.raises(MotionError, match="time_limit_s"):
-        MotionOptions(time_limit_s=0.0)
+    with pytest.raises(ValidationError, match="recheck_resolution_m"):
+        TransitionOptionsModel(resolution_m=0.01, recheck_resolution_m=0.02)
+    with pytest.raises(ValidationError, match="time_limit_s"):
+        TransitionOptionsModel(time_limit_s=0.0)
+    with pytest.raises(MotionError, match="seed"):
+        plan_transition(WALL, A, B, seed=-1)
 
 
 def test_tcp_bound_covers_random_joint_steps() -> None:

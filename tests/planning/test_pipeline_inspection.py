@@ -5,18 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from api_schemas.inspection import InspectionPlanModel
-from planning.coverage import CoverageOptions
+from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel
+from api_schemas.inspection import InspectionOptionsModel, InspectionPlanModel
 from planning.parts import plate
 from planning.pipeline import InspectionPlan, plan_inspection, stage_progress
-from planning.viewpoints import CandidateOptions
 
 
 @pytest.fixture(scope="module")
 def plan() -> InspectionPlan:
     part = plate(width_m=0.5, height_m=0.4, thickness_m=0.004, element_size_m=0.02)
-    opts = CoverageOptions(candidates=CandidateOptions(n_samples=40), time_limit_s=5.0)
-    return plan_inspection(part, coverage_options=opts)
+    opts = CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=40), time_limit_s=5.0)
+    return plan_inspection(part, options=InspectionOptionsModel(coverage=opts))
 
 
 def test_motion_visits_the_planned_poses(plan: InspectionPlan) -> None:
@@ -57,8 +56,8 @@ def test_plate_is_covered_and_schema_round_trips(plan: InspectionPlan) -> None:
 
 def test_same_seed_same_plan(plan: InspectionPlan) -> None:
     part = plan.cell.part
-    opts = CoverageOptions(candidates=CandidateOptions(n_samples=40), time_limit_s=5.0)
-    again = plan_inspection(part, coverage_options=opts)
+    opts = CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=40), time_limit_s=5.0)
+    again = plan_inspection(part, options=InspectionOptionsModel(coverage=opts))
     assert again.motion.order == plan.motion.order
     np.testing.assert_array_equal(again.motion.viewpoint_q, plan.motion.viewpoint_q)
     assert again.motion.cycle_time_s == plan.motion.cycle_time_s

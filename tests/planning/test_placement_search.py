@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from planning.coverage import CoverageOptions
-from planning.placement import PlacementOptions, candidate_part_poses, place_part, travel_estimate_s
-from planning.viewpoints import CandidateOptions
+from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel, PlacementOptionsModel
+from planning.placement import candidate_part_poses, place_part, travel_estimate_s
 
 
 def _part() -> SimpleNamespace:
@@ -31,21 +30,25 @@ class _Robot:
 
 
 class _Cell:
-    def __init__(self, pose: np.ndarray) -> None:
+    def __init__(self, pose: np.ndarray, mesh: trimesh.Trimesh | None = None) -> None:
         self.part_pose = pose
         self.robot = _Robot()
+        self.mesh = mesh if mesh is not None else _part().mesh
+
+    def world_mesh_of_part(self) -> trimesh.Trimesh:
+        return self.mesh.copy().apply_transform(self.part_pose)
 
     def is_valid_many(self, qs: np.ndarray) -> np.ndarray:
         return np.ones(len(qs), dtype=bool)
 
     def with_part_pose(self, T: np.ndarray) -> _Cell:
-        return _Cell(T)
+        return _Cell(T, self.mesh)
 
 
 def test_candidate_poses_rest_on_the_support_and_are_rigid() -> None:
     part = _part()
     support = np.array([0.9, 0.1, 0.4])
-    opts = PlacementOptions(offsets_m=(0.0, 0.2), yaws_rad=(0.0, math.pi / 3), flips=True)
+    opts = PlacementOptionsModel(offsets_m=(0.0, 0.2), yaws_rad=(0.0, math.pi / 3), flips=True)
     poses = candidate_part_poses(part, support, opts)
     assert len(poses) == 2 * 2 * 2
     for T, off, yaw, flip in poses:
@@ -71,12 +74,12 @@ def test_place_part_prefers_the_reachable_placement() -> None:
     part = _part()
     base = np.eye(4)
     base[:3, 3] = [0.6, 0.0, 0.3]
-    cheap = CoverageOptions(
-        candidates=CandidateOptions(n_samples=30, tilts_rad=(0.0,), rolls_rad=(0.0,)),
+    cheap = CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=30, tilts_rad=(0.0,), rolls_rad=(0.0,)),
         improve=False,
         target_coverage=0.95,
     )
-    opts = PlacementOptions(offsets_m=(0.0, 0.6), yaws_rad=(0.0,), flips=False, coverage=cheap)
+    opts = PlacementOptionsModel(offsets_m=(0.0, 0.6), yaws_rad=(0.0,), flips=False, coverage=cheap)
     res = place_part(part, _Cell(base), options=opts)
     assert len(res.placements) == 2
     near, far = res.placements

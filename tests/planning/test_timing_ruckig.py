@@ -13,14 +13,16 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 from ruckig import InputParameter, Ruckig, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
+from api_schemas.motion import DwellModel, TimingOptionsModel
 from planning.errors import TimingError
 from planning.timing import (
-    DwellSpec,
-    TimingOptions,
     Trajectory,
+    dwell_from_frames,
+    dwell_total_s,
     ruckig_segment,
     sample,
     scaled_limits,
@@ -110,7 +112,7 @@ def test_speed_override_scales_time_exactly(rng: np.random.Generator) -> None:
     w = _random_polyline(rng, 5)
     full = time_parameterise(w, LIMITS)
     for o in (0.5, 0.25):
-        slow = time_parameterise(w, LIMITS, options=TimingOptions(speed_override=o))
+        slow = time_parameterise(w, LIMITS, options=TimingOptionsModel(speed_override=o))
         assert slow.duration_s == pytest.approx(full.duration_s / o, rel=1e-6)
         _t, q, _, _ = slow.sample(0.004)
         _assert_within_limits(q, 0.004, scaled_limits(LIMITS, o))
@@ -119,8 +121,8 @@ def test_speed_override_scales_time_exactly(rng: np.random.Generator) -> None:
 
 def test_bad_speed_override_is_rejected() -> None:
     for bad in (0.0, -0.1, 1.5):
-        with pytest.raises(TimingError, match="speed_override"):
-            TimingOptions(speed_override=bad)
+        with pytest.raises(ValidationError, match="speed_override"):
+            TimingOptionsModel(speed_override=bad)
 
 
 def _always_valid(qs: np.ndarray) -> np.ndarray:
@@ -136,7 +138,7 @@ def _multi_leg(rng: np.random.Generator) -> tuple[list[np.ndarray], Trajectory]:
         legs.append(w)
         start = w[-1]
     cell = SimpleNamespace(is_valid_many=_always_valid)
-    return legs, time_parameterise(legs, LIMITS, cell=cell, dwell=DwellSpec())
+    return legs, time_parameterise(legs, LIMITS, cell=cell, dwell=DwellModel())
 
 
 @pytest.mark.parametrize("dt", [0.004, 0.012])
@@ -199,14 +201,17 @@ def test_pass_through_is_faster_and_stops_where_the_recheck_fails(rng: np.random
 
 
 def test_dwell_spec_defaults_and_validation() -> None:
-    d = DwellSpec()
+    d = DwellModel()
     assert (d.cold_frames_s, d.pulse_s, d.cooling_s) == (1.0, 5.0, 20.0)
-    assert DwellSpec.from_frames(40, 40.0).cold_frames_s == pytest.approx(1.0)
-    assert DwellSpec.from_frames(80, 20.0, pulse_s=2.0, cooling_s=3.0).total_s == pytest.approx(9.0)
-    with pytest.raises(TimingError, match="pulse_s"):
-        DwellSpec(pulse_s=-1.0)
+    assert dwell_from_frames(40, 40.0).cold_frames_s == pytest.approx(1.0)
+    d2 = dwell_from_frames(80, 20.0, pulse_s=2.0, cooling_s=3.0)
+    assert dwell_total_s(d2) == pytest.approx(9.0)
+    with pytest.raises(ValidationError, match="pulse_s"):
+        DwellModel(pulse_s=-1.0)
+    with pytest.raises(ValidationError, match="cooling_s"):
+        DwellModel(cooling_s=float("inf"))
     with pytest.raises(TimingError, match="frame_rate_hz"):
-        DwellSpec.from_frames(40, 0.0)
+        dwell_from_frames(40, 0.0)
 
 
 def test_legs_must_meet_and_shapes_are_checked(rng: np.random.Generator) -> None:

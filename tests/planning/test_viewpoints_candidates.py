@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from api_schemas.coverage import CandidateOptionsModel
 from planning.camera import Camera
 from planning.viewpoints import (
-    CandidateOptions,
     filter_reachable,
     generate_candidates,
     sample_surface,
@@ -34,7 +34,7 @@ def test_sampling_is_seeded_and_area_weighted() -> None:
 def test_candidates_aim_at_target_at_standoff_with_tilts_and_rolls() -> None:
     plate = trimesh.creation.box(extents=[0.3, 0.2, 0.003])
     cam = Camera()
-    opts = CandidateOptions(
+    opts = CandidateOptionsModel(
         n_samples=10, tilts_rad=(0.0, np.deg2rad(30)), n_tilt_azimuths=4, rolls_rad=(0.0, 1.0)
     )
     c = generate_candidates(plate, cam, opts)
@@ -71,7 +71,7 @@ def test_reachability_reports_every_drop_reason() -> None:
     plate = trimesh.creation.box(extents=[0.3, 0.2, 0.003])
     blocker = trimesh.creation.box(extents=[0.05, 0.05, 0.01])
     blocker.apply_translation([0.1, 0.05, 0.25])
-    c = generate_candidates(plate, Camera(), CandidateOptions(n_samples=200, tilts_rad=(0.0,)))
+    c = generate_candidates(plate, Camera(), CandidateOptionsModel(n_samples=200, tilts_rad=(0.0,)))
 
     def valid(qs: np.ndarray) -> np.ndarray:
         # a "collision" whenever the eye is beyond x = 0.1 for both branches

@@ -7,9 +7,10 @@ import pytest
 import scipy.sparse as sp
 import trimesh
 
+from api_schemas.coverage import VisibilityOptionsModel
 from planning.camera import Camera, look_at
 from planning.emissivity import CosineFit, TableModel
-from planning.visibility import OcclusionScene, VisibilityOptions, compute_visibility
+from planning.visibility import OcclusionScene, compute_visibility
 from planning.visibility.visibility import _angles_and_emissivity
 
 
@@ -50,12 +51,12 @@ def test_fast_path_gives_the_reference_matrices_exactly(
     lim = np.deg2rad(80.0)  # wide: the table model reaches 0 before it, so some pairs drop
     ref = compute_visibility(
         mesh, poses, Camera(), model, scene=scene,  # type: ignore[arg-type]
-        options=VisibilityOptions(use_compiled=False, max_incidence_rad=lim),
+        options=VisibilityOptionsModel(use_compiled=False, max_incidence_rad=lim),
     )  # fmt: skip
     # a ray buffer of one pose's worth of points: every buffer holds few poses, many refills
     fast = compute_visibility(
         mesh, poses, Camera(), model, scene=scene,  # type: ignore[arg-type]
-        options=VisibilityOptions(ray_buffer=1, max_incidence_rad=lim),
+        options=VisibilityOptionsModel(ray_buffer=1, max_incidence_rad=lim),
     )  # fmt: skip
     assert ref.emissivity.nnz > 3000 and ref.counts["facing"] > ref.counts["unoccluded"]
     if isinstance(model, TableModel):  # zero at 1 rad: pairs beyond are dropped
@@ -71,7 +72,7 @@ def test_fast_path_gives_the_reference_matrices_exactly(
 def test_cluster_culling_is_conservative_against_brute_force(rng: np.random.Generator) -> None:
     mesh, _, poses = _scene(rng)
     cam = Camera()
-    opts = VisibilityOptions(max_incidence_rad=np.deg2rad(70.0))
+    opts = VisibilityOptionsModel(max_incidence_rad=np.deg2rad(70.0))
     far = trimesh.creation.box(extents=[1e-3] * 3)
     far.apply_translation([50, 50, 50])  # blocks nothing: all pairs passing the view tests
     fast = compute_visibility(mesh, poses, cam, scene=OcclusionScene(far), options=opts)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import trimesh
 
+from api_schemas.coverage import VisibilityOptionsModel
 from planning.camera import Camera, look_at
 from planning.emissivity import CosineFit, FresnelDielectric
 from planning.visibility import (
     OcclusionScene,
-    VisibilityOptions,
     compute_visibility,
     visibility_matrix,
 )
@@ -87,7 +87,7 @@ def test_limits_incidence_depth_and_pixel_footprint() -> None:
     T = look_at(np.array([0, 0, 0.6]), np.zeros(3))
     lim = np.deg2rad(40.0)
     vis = compute_visibility(
-        sphere, T[None], Camera(), options=VisibilityOptions(max_incidence_rad=lim)
+        sphere, T[None], Camera(), options=VisibilityOptionsModel(max_incidence_rad=lim)
     )
     A = vis.incidence_rad.data
     assert A.max() <= lim + 1e-12 and A.max() > lim - np.deg2rad(3)
@@ -112,7 +112,7 @@ def test_independent_recheck_of_claimed_pairs(rng: np.random.Generator) -> None:
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     eyes = 0.55 * dirs
     poses = look_at(eyes, np.zeros((12, 3)))
-    opts = VisibilityOptions(max_incidence_rad=np.deg2rad(80))
+    opts = VisibilityOptionsModel(max_incidence_rad=np.deg2rad(80))
     vis = compute_visibility(mesh, poses, Camera(), FresnelDielectric(), options=opts)
     # the same filters with a scene that blocks nothing: all candidate pairs before occlusion
     far = trimesh.creation.box(extents=[1e-3] * 3)
@@ -147,8 +147,12 @@ def test_compiled_kernel_matches_the_numpy_reference(rng: np.random.Generator) -
     dirs = rng.normal(size=(20, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     poses = look_at(0.5 * dirs, rng.normal(scale=0.03, size=(20, 3)))
-    fast = compute_visibility(mesh, poses, Camera(), options=VisibilityOptions(use_compiled=True))
-    ref = compute_visibility(mesh, poses, Camera(), options=VisibilityOptions(use_compiled=False))
+    fast = compute_visibility(
+        mesh, poses, Camera(), options=VisibilityOptionsModel(use_compiled=True)
+    )
+    ref = compute_visibility(
+        mesh, poses, Camera(), options=VisibilityOptionsModel(use_compiled=False)
+    )
     assert fast.emissivity.nnz > 500
     diff = abs(fast.emissivity - ref.emissivity)
     assert np.sum(diff.data > 1e-9) <= 2  # only a pair at a band edge may flip by rounding
@@ -167,7 +171,7 @@ def test_lamp_footprint_limits_what_counts_as_seen() -> None:
     m = _plate(5)
     lamp = Lamp(sigma_along_rad=np.deg2rad(6.0), sigma_across_rad=np.deg2rad(4.0))
     T = look_at(np.array([0, 0, 0.5]), np.zeros(3))
-    opts = VisibilityOptions(min_relative_irradiance=0.5)
+    opts = VisibilityOptionsModel(min_relative_irradiance=0.5)
     vis = compute_visibility(m, T[None], Camera(), lamp=lamp, options=opts)
     seen = vis.emissivity.toarray()[:, 0] > 0
     top = m.face_normals[:, 2] > 0.99

@@ -76,3 +76,20 @@ def test_job_request_is_a_discriminated_union_of_every_kind() -> None:
     body = spec["paths"]["/v1/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
     assert body["discriminator"]["propertyName"] == "kind"
     assert set(body["discriminator"]["mapping"]) == set(job_kinds())
+
+
+def test_job_result_is_a_discriminated_union_of_every_kinds_result() -> None:
+    from service.jobs.registry import job_kinds
+
+    spec = json.loads(openapi_text())
+    schemas = spec["components"]["schemas"]
+    job = schemas.get("Job-Output", schemas.get("Job"))
+    result = job["properties"]["result"]
+    union = next(s for s in result["anyOf"] if "oneOf" in s)
+    assert union["discriminator"]["propertyName"] == "kind"
+    mapping = union["discriminator"]["mapping"]
+    assert set(mapping) == set(job_kinds())
+    assert sorted(r["$ref"] for r in union["oneOf"]) == sorted(mapping.values())
+    for name, ref in mapping.items():
+        model = schemas[ref.rsplit("/", 1)[-1]]
+        assert model["properties"]["kind"]["const"] == name

@@ -68,7 +68,10 @@ def test_generated_client_drives_a_job(tmp_path: Path, live_stack: Any, wait: An
         "the job to finish",
     )
     assert done.state == models.JobState.SUCCEEDED
-    assert abs(done.result["area_m2"] - 0.123) < 1e-9
+    # Job.result is a discriminated union: the generated client parses the kind's own model
+    assert isinstance(done.result, models.PartCheckResultModel)
+    assert abs(done.result.area_m2 - 0.123) < 1e-9 and done.result.n_faces > 0
+    assert isinstance(done.request, models.PartCheckJobRequest)
     listing = importlib.import_module("thermoplan_e2e_client.api.artifacts.list_artifacts").sync(
         job_id, client=client
     )

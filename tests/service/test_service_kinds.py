@@ -12,11 +12,9 @@ import numpy as np
 import pytest
 
 FAST_COVERAGE = {
-    "n_samples": 40,
+    "candidates": {"n_samples": 40, "tilts_rad": [0.0], "rolls_rad": [0.0]},
     "max_viewpoints": 4,
     "improve": False,
-    "tilts_deg": [0.0],
-    "rolls_deg": [0.0],
 }
 FAST_MOTION = {"sequencing_time_limit_s": 1.0, "refine_viewpoints": False}
 
@@ -226,16 +224,16 @@ def test_the_cell_camera_applies_unless_the_options_set_one(
 ) -> None:
     from api_schemas.coverage import CoverageOptionsModel
     from service.jobs.context import JobContext
-    from service.jobs.inputs import cell_camera
+    from service.jobs.inputs import options_camera
 
     cam = {"focal_length_m": 0.025, "width_px": 320, "height_px": 256}
     cell = client.post("/v1/cells", json={"name": "tele", "camera": cam}).json()
     ctx = JobContext("j", 1, "w", app.state.store, settings)
-    from_cell = cell_camera(cell["id"], CoverageOptionsModel(), ctx)
+    from_cell = options_camera(cell["id"], CoverageOptionsModel(), ctx)
     assert (from_cell.focal_length_m, from_cell.width_px) == (0.025, 320)
     explicit = CoverageOptionsModel(camera={"focal_length_m": 0.012})
-    assert cell_camera(cell["id"], explicit, ctx).focal_length_m == 0.012
-    assert cell_camera(None, CoverageOptionsModel(), ctx).focal_length_m == 12e-3
+    assert options_camera(cell["id"], explicit, ctx).focal_length_m == 0.012
+    assert options_camera(None, CoverageOptionsModel(), ctx).focal_length_m == 12e-3
 
 
 def test_simulation_then_analysis_recovers_the_simulated_thickness(

@@ -5,30 +5,22 @@ from __future__ import annotations
 import io
 
 import numpy as np
+from matplotlib.image import imsave
 
-from api_schemas.analysis import AnalysisResultModel
-from api_schemas.jobs import AnalysisJobRequest
+from api_schemas.kinds.analysis import AnalysisJobRequest, AnalysisResultModel
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_thermogram
 from service.jobs.registry import JobKind
+from thermal.analysis import AnalysisOptions, analyse
 
 
 def _png(image: np.ndarray) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     buf = io.BytesIO()
-    plt.imsave(
-        buf, np.nan_to_num(np.asarray(image, dtype=np.float64)), cmap="viridis", format="png"
-    )
+    imsave(buf, np.nan_to_num(np.asarray(image, dtype=np.float64)), cmap="viridis", format="png")
     return buf.getvalue()
 
 
 def run(request: AnalysisJobRequest, ctx: JobContext) -> AnalysisResultModel:
-    from thermal.analysis import AnalysisOptions, analyse
-
     ctx.progress("load", 0.0, "reading the thermogram")
     tg = load_thermogram(request.thermogram_id, ctx)
     result = analyse(tg, AnalysisOptions.from_schema(request.options), ctx.progress)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 import time
 
-from api_schemas.jobs import DiagnosticJobRequest, DiagnosticResultModel
-from service.jobs.context import JobContext, JobInputError
+from api_schemas.kinds.diagnostic import DiagnosticJobRequest, DiagnosticResultModel
+from service.errors import JobInputError
+from service.jobs.context import JobContext
 from service.jobs.registry import JobKind
 
 

@@ -2,37 +2,32 @@
 
 from __future__ import annotations
 
-from api_schemas.inspection import InspectionPlanModel
-from api_schemas.jobs import InspectionJobRequest
+from api_schemas.kinds.inspection import InspectionJobRequest, InspectionPlanModel
+from planning.export.trajectory import trajectory_csv
+from planning.export.viewpoints import viewpoints_csv
+from planning.pipeline import plan_inspection
 from service.jobs.context import JobContext
-from service.jobs.inputs import cell_camera, load_part_and_cell
-from service.jobs.kinds.coverage import viewpoints_csv
+from service.jobs.inputs import load_part_and_cell, options_camera
 from service.jobs.krl import motion_plan_krl
 from service.jobs.registry import JobKind
 
 
 def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
-    from planning.coverage import CoverageOptions
-    from planning.motion import MotionPlanOptions
-    from planning.pipeline import plan_inspection
-
     part, cell = load_part_and_cell(request.part, request.cell_id, ctx)
-    opts = request.options
     plan = plan_inspection(
         part,
         cell=cell,
-        camera=cell_camera(request.cell_id, opts.coverage, ctx),
-        coverage_options=CoverageOptions.from_schema(opts.coverage),
-        motion_options=MotionPlanOptions.from_schema(opts.motion),
+        camera=options_camera(request.cell_id, request.options.coverage, ctx),
+        options=request.options,
         progress=ctx.progress,
     )
     model = plan.to_schema()
-    ctx.add_artifact("viewpoints.csv", "text/csv", viewpoints_csv(model.coverage))
-    ctx.add_artifact("trajectory.csv", "text/csv", plan.motion.samples_csv(0.012).encode())
+    ctx.add_artifact("viewpoints.csv", "text/csv", viewpoints_csv(plan.coverage).encode())
+    ctx.add_artifact("trajectory.csv", "text/csv", trajectory_csv(plan.motion.trajectory).encode())
     ctx.add_artifact("program.src", "text/plain", motion_plan_krl(model.motion).encode())
-    ctx.add_artifact(
-        "part.glb", "model/gltf-binary", bytes(cell.world_mesh_of_part().export(file_type="glb"))
-    )
+    glb = cell.world_mesh_of_part().export(file_type="glb")
+    assert isinstance(glb, bytes)
+    ctx.add_artifact("part.glb", "model/gltf-binary", glb)
     return model
 
 

@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-from api_schemas.jobs import MotionJobRequest
-from api_schemas.motion import MotionPlanModel
+from api_schemas.kinds.motion import MotionJobRequest, MotionPlanModel
+from planning.export.trajectory import trajectory_csv
+from planning.motion import plan_motion
 from service.jobs.context import JobContext
-from service.jobs.inputs import load_coverage_job, load_part_and_cell
+from service.jobs.inputs import load_coverage_job
 from service.jobs.krl import motion_plan_krl
 from service.jobs.registry import JobKind
 
 
 def run(request: MotionJobRequest, ctx: JobContext) -> MotionPlanModel:
-    from planning.motion import MotionPlanOptions, plan_motion
-
-    cov = load_coverage_job(request.coverage_job_id, ctx)
-    _, cell = load_part_and_cell(cov.part_ref, cov.cell_id, ctx)
-    plan = plan_motion(cov, cell, MotionPlanOptions.from_schema(request.options), ctx.progress)
-    ctx.add_artifact("trajectory.csv", "text/csv", plan.samples_csv(0.012).encode())
+    coverage, source = load_coverage_job(request.coverage_job_id, ctx)
+    plan = plan_motion(coverage, source.cell, request.options, ctx.progress)
+    ctx.add_artifact("trajectory.csv", "text/csv", trajectory_csv(plan.trajectory).encode())
     model = plan.to_schema()
     ctx.add_artifact("program.src", "text/plain", motion_plan_krl(model).encode())
     return model

@@ -6,9 +6,9 @@ import io
 
 import numpy as np
 
-from api_schemas.jobs import PartCheckJobRequest, PartCheckResultModel
+from api_schemas.kinds.part_check import PartCheckJobRequest, PartCheckResultModel
 from service.jobs.context import JobContext
-from service.jobs.parts import load_job_part
+from service.jobs.inputs import load_job_part
 from service.jobs.registry import JobKind
 
 
@@ -23,7 +23,10 @@ def run(request: PartCheckJobRequest, ctx: JobContext) -> PartCheckResultModel:
         n_vertices=len(part.mesh.vertices),
         n_faces=part.n_faces,
         area_m2=float(areas.sum()),
-        bounds_m=(tuple(map(float, lo)), tuple(map(float, hi))),  # type: ignore[arg-type]
+        bounds_m=(
+            (float(lo[0]), float(lo[1]), float(lo[2])),
+            (float(hi[0]), float(hi[1]), float(hi[2])),
+        ),
         watertight=bool(part.mesh.is_watertight),
         label_area_m2={k: float(v) for k, v in part.area_by_label().items()},
         mean_thickness_m=float((areas * part.face_thickness_m).sum() / max(areas.sum(), 1e-300)),
@@ -37,7 +40,9 @@ def run(request: PartCheckJobRequest, ctx: JobContext) -> PartCheckResultModel:
         for p, f in zip(points, faces, strict=True):
             buf.write(f"{p[0]:.9g},{p[1]:.9g},{p[2]:.9g},{int(f)}\n")
         ctx.add_artifact("points.csv", "text/csv", buf.getvalue().encode())
-    ctx.add_artifact("part.ply", "application/octet-stream", part.mesh.export(file_type="ply"))
+    ply = part.mesh.export(file_type="ply")
+    assert isinstance(ply, bytes)  # binary PLY
+    ctx.add_artifact("part.ply", "application/octet-stream", ply)
     ctx.progress("summarise", 1.0, "done")
     return result
 

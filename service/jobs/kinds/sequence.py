@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from api_schemas.jobs import SequenceJobRequest, SequenceResultModel
-from service.jobs.context import JobContext, JobInputError
+from api_schemas.kinds.sequence import SequenceJobRequest, SequenceResultModel
+from planning.sequencing import sequence_viewpoints
+from service.errors import JobInputError
+from service.jobs.context import JobContext
 from service.jobs.inputs import load_coverage_job, robot
 from service.jobs.registry import JobKind
 
 
 def run(request: SequenceJobRequest, ctx: JobContext) -> SequenceResultModel:
-    from planning.sequencing import sequence_viewpoints
-
-    cov = load_coverage_job(request.coverage_job_id, ctx)
-    branches = [list(v.q_branches) or [v.q] for v in cov.viewpoints]
+    coverage, _ = load_coverage_job(request.coverage_job_id, ctx)
+    branches = [list(v.q_branches) for v in coverage.viewpoints]
     if not branches:
         raise JobInputError(f"coverage_job_id: job {request.coverage_job_id} has no viewpoints")
     ctx.progress("sequence", 0.0, f"{len(branches)} viewpoints")
@@ -25,14 +25,7 @@ def run(request: SequenceJobRequest, ctx: JobContext) -> SequenceResultModel:
         seed=request.options.seed,
     )
     ctx.progress("sequence", 1.0, f"cost {res.cost_s:.2f} s")
-    return SequenceResultModel(
-        order=[int(i) for i in res.order],
-        branch_index=[int(i) for i in res.branch_index],
-        q_sequence_rad=[[float(x) for x in q] for q in res.q_sequence],
-        cost_s=float(res.cost_s),
-        leg_times_s=[float(t) for t in res.leg_times_s],
-        method=str(res.method),
-    )
+    return res.to_schema()
 
 
 KIND = JobKind(

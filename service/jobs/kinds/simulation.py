@@ -2,22 +2,18 @@
 
 from __future__ import annotations
 
-import hashlib
 import tempfile
 import time
 from pathlib import Path
 
-from api_schemas.jobs import SimulationJobRequest, SimulationResultModel
+from api_schemas.kinds.simulation import SimulationJobRequest, SimulationResultModel
 from service.jobs.context import JobContext
 from service.jobs.registry import JobKind
+from thermal.io import write_thermogram
+from thermal.simulate import SimulationSpec, thermogram_summary
 
 
 def run(request: SimulationJobRequest, ctx: JobContext) -> SimulationResultModel:
-    from service.routers.parts import write_atomic
-    from service.routers.thermograms import thermogram_path
-    from thermal.io import write_thermogram
-    from thermal.simulate import SimulationSpec, thermogram_summary
-
     ctx.progress("simulate", 0.0, f"model {request.spec.model}")
     tg = SimulationSpec.from_schema(request.spec).run(progress=ctx.progress)
     summary = thermogram_summary(tg)
@@ -25,8 +21,7 @@ def run(request: SimulationJobRequest, ctx: JobContext) -> SimulationResultModel
         data = write_thermogram(tg, Path(tmp) / "thermogram.npz").read_bytes()
     ctx.add_artifact("thermogram.npz", "application/octet-stream", data)
     # Also stored as a thermogram resource, so an analysis job can take it by id.
-    digest = hashlib.sha256(data).hexdigest()
-    write_atomic(thermogram_path(ctx.settings.data_dir, digest, "npz"), data)
+    digest = ctx.blobs.put("thermogram", data, "npz")
     n, h, w = tg.frames.shape
     ctx.store.put_resource(
         "thermogram",
