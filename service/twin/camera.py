@@ -1,0 +1,190 @@
+"""``DigitalTwin``: synthesise the thermogram the IR camera records at one pose."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+from api_schemas.twin import TwinOptionsModel
+from planning.camera import Camera, Lamp
+from planning.cell import Cell
+from planning.coverage.plan import cell_occluders
+from planning.emissivity import CosineFit, EmissivityModel
+from planning.parts import Part
+from thermal.boundary import Boundary
+from thermal.laminate import Laminate, paper_cfrp
+from thermal.quadrupole import step_response
+from thermal.thermogram import Thermogram
+
+__all__ = ["DigitalTwin", "TwinCapture"]
+
+# Walls are grouped by thermal thickness to this resolution (one Laplace inversion per group).
+_THICKNESS_STEP_M = 1e-6
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
+class TwinCapture:
+    """One pose's synthetic record and what each pixel sees.
+
+    thermogram frames (n, h, w) float32 apparent temperature in K (a blackbody-calibrated
+    camera looking at a grey surface that reflects the ambient); face_ids (h, w) int64 the
+    part face under each pixel (-1: background or an occluder); emissivity (h, w) float64 of
+    that face towards the camera (0 off the part); intrinsics (3, 3) of the binned image;
+    world_from_camera (4, 4); absorbed_flux_w_m2 (h, w) peak absorbed flux of the face.
+    """
+
+    thermogram: Thermogram
+    face_ids: np.ndarray
+    emissivity: np.ndarray
+    intrinsics: np.ndarray
+    world_from_camera: np.ndarray
+    absorbed_flux_w_m2: np.ndarray
+
+
+def _lamp_in_camera(cell: Cell) -> np.ndarray:
+    """camera_from_lamp (4, 4) of the cell's tool (both are mounted on the flange)."""
+    tool = cell.robot.tool
+    return tool.tcp_from_flange @ np.asarray(tool.flange_from_lamp, dtype=np.float64)
+
+
+class DigitalTwin:
+    """The cell's IR camera and lamp over a part (see the package docstring).
+
+    Parameters
+    ----------
+    part : the part; ``face_thickness_m`` is its nominal wall per face.
+    cell : the cell holding it (its part pose, occluders and tool).
+    camera : the IR camera (pinhole, sensor size).
+    options : sequence, losses, sensor noise and binning.
+    thermal_thickness_m : (F,) float64, m, optional
+        The wall the heat sees per face: the nominal wall, or the depth of a delamination where
+        there is one (a gap that stops the heat flow acts as the back wall). Default
+        ``part.face_thickness_m``.
+    emissivity : directional emissivity ``theta_rad -> eps`` (default the paper's fit).
+    laminate : ``thickness_m -> Laminate`` (default the paper's painted [0/90]s CFRP).
+    """
+
+    def __init__(
+        self,
+        part: Part,
+        cell: Cell,
+        camera: Camera,
+        options: TwinOptionsModel | None = None,
+        *,
+        thermal_thickness_m: np.ndarray | None = None,
+        emissivity: EmissivityModel | None = None,
+        laminate: Callable[[float], Laminate] = paper_cfrp,
+    ) -> None:
+        self.options = options or TwinOptionsModel()
+        self.camera = camera
+        self.mesh = cell.world_mesh_of_part()
+        n = len(self.mesh.faces)
+        wall = part.face_thickness_m if thermal_thickness_m is None else thermal_thickness_m
+        self.wall_m = np.asarray(wall, dtype=np.float64)
+        if self.wall_m.shape != (n,) or not np.all(self.wall_m > 0):
+            raise ValueError(f"thermal_thickness_m must be ({n},) positive metres")
+        self.emissivity = emissivity or CosineFit()
+        self.laminate = laminate
+        self.lamp = Lamp(
+            power_w=self.options.excitation.power_w, camera_from_lamp=_lamp_in_camera(cell)
+        )
+        occluders = cell_occluders(cell)
+        scene = trimesh.util.concatenate([self.mesh, *occluders]) if occluders else self.mesh
+        self._intersector = RayMeshIntersector(scene)
+        self.times_s, self.pulse_start_s = self._time_axis()
+        self._responses = self._unit_responses()
+
+    def _time_axis(self) -> tuple[np.ndarray, float]:
+        s = self.options.sampling
+        n = s.cold_frames + round(s.duration_s * s.frame_rate_hz)
+        t = np.arange(n, dtype=np.float64) / s.frame_rate_hz
+        return t, s.cold_frames / s.frame_rate_hz + self.options.excitation.start_s
+
+    def _unit_responses(self) -> dict[int, np.ndarray]:
+        """Front-face rise per W/m^2 of peak absorbed flux, per thickness group (K/(W/m^2))."""
+        exc, b = self.options.excitation, self.options.boundary
+        boundary = Boundary(
+            h_front_w_m2k=b.h_w_m2k,
+            h_back_w_m2k=b.h_w_m2k if b.h_back_w_m2k is None else b.h_back_w_m2k,
+            emissivity=b.emissivity,
+            ambient_k=b.ambient_k,
+        )
+        t_on = self.times_s - self.pulse_start_s
+        both = np.concatenate([t_on, t_on - exc.pulse_s])
+        out = {}
+        for key in np.unique(np.round(self.wall_m / _THICKNESS_STEP_M).astype(np.int64)):
+            g = step_response(self.laminate(key * _THICKNESS_STEP_M), boundary, both, exc.lag_s)
+            out[int(key)] = np.where(t_on > 0, g[: t_on.size] - g[t_on.size :], 0.0)
+        return out
+
+    @property
+    def intrinsics(self) -> np.ndarray:
+        """(3, 3) pinhole matrix of the binned image."""
+        b = self.options.pixel_binning
+        K = self.camera.intrinsics.copy()
+        K[:2] /= b
+        return K
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        b = self.options.pixel_binning
+        return self.camera.height_px // b, self.camera.width_px // b
+
+    def _view(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per pixel: face id (-1 off the part), emissivity, relative lamp irradiance."""
+        h, w = self.shape
+        v, u = np.mgrid[0:h, 0:w]
+        pix = np.stack([u.ravel() + 0.5, v.ravel() + 0.5, np.ones(h * w)], axis=1)
+        rays = pix @ np.linalg.inv(self.intrinsics).T
+        dirs = rays @ pose[:3, :3].T
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        origins = np.broadcast_to(pose[:3, 3], dirs.shape)
+        faces = np.asarray(self._intersector.intersects_first(origins, dirs), dtype=np.int64)
+        faces[faces >= len(self.mesh.faces)] = -1  # an occluder, not the part
+        hit = faces >= 0
+        normals = self.mesh.face_normals[faces[hit]]
+        cos_i = -np.einsum("ij,ij->i", dirs[hit], normals)
+        front = cos_i > 0
+        eps = np.zeros(h * w)
+        eps_hit = np.where(front, self.emissivity(np.arccos(np.clip(cos_i, 0.0, 1.0))), 0.0)
+        eps[hit] = eps_hit
+        centres = self.mesh.triangles_center[faces[hit]]
+        R, t = pose[:3, :3], pose[:3, 3]
+        irr = np.zeros(h * w)
+        irr[hit] = self.lamp.relative_irradiance((centres - t) @ R, normals @ R) * front
+        faces[np.flatnonzero(hit)[~front]] = -1  # back faces are not measured
+        return faces.reshape(h, w), eps.reshape(h, w), irr.reshape(h, w)
+
+    def capture(self, world_from_camera: np.ndarray, index: int = 0) -> TwinCapture:
+        """The thermogram recorded at ``world_from_camera`` (viewpoint ``index`` seeds the noise)."""
+        pose = np.asarray(world_from_camera, dtype=np.float64)
+        faces, eps, rel = self._view(pose)
+        opts = self.options
+        flux = opts.excitation.absorbed_fraction * self.lamp.peak_irradiance_w_m2 * rel
+        t_amb = opts.boundary.ambient_k
+        n = self.times_s.size
+        frames = np.full((n, *faces.shape), t_amb, dtype=np.float64)
+        on = np.flatnonzero(faces.ravel() >= 0)
+        keys = np.round(self.wall_m[faces.ravel()[on]] / _THICKNESS_STEP_M).astype(np.int64)
+        flat = frames.reshape(n, -1)
+        for key in np.unique(keys):
+            px = on[keys == key]
+            rise = self._responses[int(key)][:, None] * flux.ravel()[px][None, :]
+            e = eps.ravel()[px][None, :]
+            # a blackbody-calibrated camera sees eps T^4 + (1 - eps) T_amb^4 (reflected ambient)
+            flat[:, px] = (e * (t_amb + rise) ** 4 + (1.0 - e) * t_amb**4) ** 0.25
+        rng = np.random.default_rng([opts.seed, index])
+        frames += rng.normal(0.0, opts.netd_k, frames.shape)
+        thermogram = Thermogram(
+            frames=frames.astype(np.float32),
+            times_s=self.times_s,
+            pulse_start_s=self.pulse_start_s,
+            pulse_s=opts.excitation.pulse_s,
+            cold_frames=opts.sampling.cold_frames,
+            metadata={"source": "digital twin (quadrupole per face)", "viewpoint": index},
+        )
+        return TwinCapture(thermogram, faces, eps, self.intrinsics, pose, flux)

@@ -1,0 +1,101 @@
+"""The digital twin's IR camera against oracles: energy balance, an independent ray caster,
+the emissivity law, the sensor noise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from api_schemas.thermal import BoundaryModel, ExcitationModel, SamplingModel
+from api_schemas.twin import TwinOptionsModel
+from planning.camera import Camera, look_at
+from planning.cell import build_cell
+from planning.emissivity import CosineFit
+from planning.parts import plate
+from planning.robot import load_robot
+from service.twin import DigitalTwin
+from thermal.laminate import paper_cfrp
+
+
+@pytest.fixture(scope="module")
+def scene() -> tuple[object, object, np.ndarray]:
+    part = plate()
+    cell = build_cell(load_robot("kr16_2"), part)
+    mesh = cell.world_mesh_of_part()
+    centre = mesh.bounds.mean(axis=0)
+    target = np.array([centre[0], centre[1], mesh.bounds[1, 2]])
+    # a little off the normal, so the incidence (and the emissivity) varies across the image
+    eye = target + np.array([0.12, 0.05, 0.48])
+    return part, cell, look_at(eye[None], target[None])[0]
+
+
+def _true_temperature(t_app: np.ndarray, eps: float, t_amb: float) -> np.ndarray:
+    return ((t_app**4 - (1.0 - eps) * t_amb**4) / eps) ** 0.25
+
+
+def test_adiabatic_wall_ends_at_the_absorbed_energy_over_its_heat_capacity(scene) -> None:
+    part, cell, pose = scene
+    wall = 1.0e-3  # L^2/alpha ~ 2 s: equilibrium well inside the record
+    opts = TwinOptionsModel(
+        excitation=ExcitationModel(pulse_s=3.0, lag_s=0.3, power_w=400.0),
+        sampling=SamplingModel(frame_rate_hz=5.0, duration_s=80.0, cold_frames=5),
+        boundary=BoundaryModel(h_w_m2k=0.0, emissivity=0.0),
+        netd_k=0.0,
+    )
+    twin = DigitalTwin(part, cell, Camera(), opts, thermal_thickness_m=np.full(part.n_faces, wall))
+    cap = twin.capture(pose)
+    lam = paper_cfrp(wall)
+    heat_capacity = sum(
+        layer.density_kg_m3 * layer.heat_capacity_j_kgk * layer.thickness_m for layer in lam.layers
+    )
+    on = np.argwhere(cap.face_ids >= 0)
+    for i, j in on[:: max(1, len(on) // 25)]:
+        t = _true_temperature(
+            cap.thermogram.frames[-1, i, j].astype(np.float64), cap.emissivity[i, j], 292.88
+        )
+        # the lamp's first-order lag delays the flux but keeps its energy: q * pulse
+        expected = cap.absorbed_flux_w_m2[i, j] * 3.0 / heat_capacity
+        assert t - 292.88 == pytest.approx(expected, rel=2e-3, abs=2e-4)
+
+
+def test_pixels_see_the_faces_an_independent_ray_caster_finds(scene) -> None:
+    part, cell, pose = scene
+    twin = DigitalTwin(part, cell, Camera(), TwinOptionsModel(pixel_binning=8))
+    cap = twin.capture(pose)
+    h, w = cap.face_ids.shape
+    v, u = np.mgrid[0:h, 0:w]
+    pix = np.stack([u.ravel() + 0.5, v.ravel() + 0.5, np.ones(h * w)], axis=1)
+    dirs = (pix @ np.linalg.inv(cap.intrinsics).T) @ pose[:3, :3].T
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    mesh = cell.world_mesh_of_part()
+    slow = trimesh.ray.ray_triangle.RayMeshIntersector(mesh)  # pure NumPy, not embree
+    ref = np.asarray(slow.intersects_first(np.broadcast_to(pose[:3, 3], dirs.shape), dirs))
+    agree = ref == cap.face_ids.ravel()
+    assert agree.mean() > 0.995 and (cap.face_ids >= 0).mean() > 0.1
+    # the emissivity map is the paper's fit at each pixel's incidence on its face
+    f = cap.face_ids.ravel()
+    hit = f >= 0
+    cos_i = -np.einsum("ij,ij->i", dirs[hit], mesh.face_normals[f[hit]])
+    np.testing.assert_allclose(
+        cap.emissivity.ravel()[hit], CosineFit()(np.arccos(cos_i)), atol=1e-9
+    )
+
+
+def test_sensor_noise_is_the_netd_and_seeded(scene) -> None:
+    part, cell, pose = scene
+    opts = TwinOptionsModel(
+        sampling=SamplingModel(frame_rate_hz=20.0, duration_s=5.0, cold_frames=60),
+        netd_k=0.05,
+        seed=3,
+    )
+    twin = DigitalTwin(part, cell, Camera(), opts)
+    a, b, c = twin.capture(pose, 0), twin.capture(pose, 0), twin.capture(pose, 1)
+    cold = a.thermogram.frames[:60].astype(np.float64)
+    assert np.std(cold - cold.mean(axis=0)) == pytest.approx(0.05 * np.sqrt(59 / 60), rel=0.03)
+    assert np.array_equal(a.thermogram.frames, b.thermogram.frames)
+    assert not np.array_equal(a.thermogram.frames, c.thermogram.frames)
+    # heating shows only where the part is, and grows with the absorbed flux
+    rise = a.thermogram.frames[70:].mean(axis=0) - cold.mean(axis=0)
+    off = a.face_ids < 0
+    assert np.abs(rise[off]).max() < 0.1 and rise[~off].max() > 1.0
