@@ -29,6 +29,9 @@ class TwinOptionsModel(Frozen):
     # 640 x 512 at 4 x 4 binning is 160 x 128 px of ~2.8 mm at 0.5 m: a 26 s record at 40 Hz
     # is then 85 MB of float32 per pose instead of 1.4 GB, and still resolves 12 mm defects.
     pixel_binning: int = Field(
-        default=4, ge=1, le=64, description="Sensor pixels averaged into one twin pixel (each axis)."
+        default=4,
+        ge=1,
+        le=64,
+        description="Sensor pixels averaged into one twin pixel (each axis).",
     )
     seed: int = Field(default=0, ge=0, description="Seed of the sensor noise.")

@@ -6,10 +6,12 @@
 - :func:`bicycle_frame` — the CFRP diamond frame of the paper (tubes labelled, Table 2 walls).
 - :func:`plate`, :func:`tube` — simple parts with analytic areas for tests.
 - :func:`demo_part` — the demo-part registry (``DEMO_PARTS``: name -> maker), cached.
+- :class:`Delamination`, :func:`thermal_thickness_m` — hidden defects and the wall they leave.
 """
 
 from planning.parts.bicycle import LABELS as BICYCLE_LABELS
 from planning.parts.bicycle import FrameGeometry, TubeSpec, bicycle_frame, frame_tubes
+from planning.parts.defects import Delamination, defect_faces, thermal_thickness_m
 from planning.parts.demo import DEMO_PARTS, demo_part, demo_part_names
 from planning.parts.loading import load_part, orient_outward, validate_mesh
 from planning.parts.part import Part, PartLimits
@@ -18,17 +20,20 @@ from planning.parts.shapes import plate, tube
 __all__ = [
     "BICYCLE_LABELS",
     "DEMO_PARTS",
+    "Delamination",
     "FrameGeometry",
     "Part",
     "PartLimits",
     "TubeSpec",
     "bicycle_frame",
+    "defect_faces",
     "demo_part",
     "demo_part_names",
     "frame_tubes",
     "load_part",
     "orient_outward",
     "plate",
+    "thermal_thickness_m",
     "tube",
     "validate_mesh",
 ]

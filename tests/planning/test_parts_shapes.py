@@ -228,3 +228,26 @@ def test_tube_property_closed_and_exact(L: float, r: float, h: float) -> None:
     assert t.mesh.is_watertight and t.mesh.is_winding_consistent and t.mesh.volume > 0
     assert t.mesh.volume == pytest.approx(0.5 * n * r * r * math.sin(2 * math.pi / n) * L, rel=1e-9)
     assert validate_mesh(t.mesh, "m") == []
+
+
+def test_a_delamination_thins_the_thermal_wall_over_its_disc_only() -> None:
+    from planning.errors import PartError
+    from planning.parts import Delamination, defect_faces, plate, thermal_thickness_m
+
+    part = plate()  # 0.3 x 0.2 m, 3 mm wall, top face at z = +wall / 2
+    top = part.label_names.index("top")
+    d = Delamination("top", (0.05, 0.02, float(part.mesh.bounds[1, 2])), 0.015, 1.0e-3)
+    mask = defect_faces(part, [d])
+    wall = thermal_thickness_m(part, [d])
+    centres = part.mesh.triangles_center
+    inside = (np.linalg.norm(centres - d.centre_m, axis=1) <= 0.015) & (part.face_labels == top)
+    assert np.array_equal(mask, inside) and mask.any()
+    assert np.all(wall[mask] == 1.0e-3) and np.array_equal(
+        wall[~mask], part.face_thickness_m[~mask]
+    )
+    # the disc's area is pi r^2 to the mesh's resolution
+    assert part.mesh.area_faces[mask].sum() == pytest.approx(np.pi * 0.015**2, rel=0.15)
+    with pytest.raises(PartError, match="less than the wall"):
+        thermal_thickness_m(part, [Delamination("top", d.centre_m, 0.015, 5e-3)])
+    with pytest.raises(PartError, match="label"):
+        defect_faces(part, [Delamination("nope", d.centre_m, 0.015, 1e-3)])
