@@ -9,6 +9,7 @@ lamp, emissivity) and thermal (the wall's response), so it lives in the service 
 robot simulator it pairs with.
 """
 
-from service.twin.camera import DigitalTwin, TwinCapture
+from service.twin.camera import DigitalTwin, Fe3dPatch, TwinCapture
+from service.twin.lamp import LampFootprint
 
-__all__ = ["DigitalTwin", "TwinCapture"]
+__all__ = ["DigitalTwin", "Fe3dPatch", "LampFootprint", "TwinCapture"]

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from scipy.spatial import cKDTree
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from api_schemas.twin import TwinOptionsModel
@@ -15,15 +16,31 @@ from planning.cell import Cell
 from planning.coverage.plan import cell_occluders
 from planning.emissivity import CosineFit, EmissivityModel
 from planning.parts import Part
+from service.twin.lamp import LampFootprint
 from thermal.boundary import Boundary
+from thermal.excitation import Excitation
+from thermal.fe3d import Fe3dOptions, patch_from_mesh, solve_fe3d
 from thermal.laminate import Laminate, paper_cfrp
 from thermal.quadrupole import step_response
 from thermal.thermogram import Thermogram
 
-__all__ = ["DigitalTwin", "TwinCapture"]
+__all__ = ["DigitalTwin", "Fe3dPatch", "TwinCapture"]
 
 # Walls are grouped by thermal thickness to this resolution (one Laplace inversion per group).
 _THICKNESS_STEP_M = 1e-6
+
+
+@dataclass(frozen=True)
+class Fe3dPatch:
+    """A region of the part simulated with the 3-D layered FE model instead of 1-D per face.
+
+    centre_m (3,) m in the world frame, on the surface; radius_m m (Euclidean). The region
+    must have one wall (a uniform laminate); lateral conduction and the curvature of the tube
+    are then in the twin's record where it matters (the Table 2 locations).
+    """
+
+    centre_m: tuple[float, float, float]
+    radius_m: float
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -34,7 +51,8 @@ class TwinCapture:
     camera looking at a grey surface that reflects the ambient); face_ids (h, w) int64 the
     part face under each pixel (-1: background or an occluder); emissivity (h, w) float64 of
     that face towards the camera (0 off the part); intrinsics (3, 3) of the binned image;
-    world_from_camera (4, 4); absorbed_flux_w_m2 (h, w) peak absorbed flux of the face.
+    world_from_camera (4, 4); absorbed_flux_w_m2 (h, w) peak absorbed flux of the face;
+    fe3d_faces the part faces whose record came from the 3-D model in this capture.
     """
 
     thermogram: Thermogram
@@ -43,6 +61,7 @@ class TwinCapture:
     intrinsics: np.ndarray
     world_from_camera: np.ndarray
     absorbed_flux_w_m2: np.ndarray
+    fe3d_faces: np.ndarray
 
 
 def _lamp_in_camera(cell: Cell) -> np.ndarray:
@@ -66,6 +85,8 @@ class DigitalTwin:
         ``part.face_thickness_m``.
     emissivity : directional emissivity ``theta_rad -> eps`` (default the paper's fit).
     laminate : ``thickness_m -> Laminate`` (default the paper's painted [0/90]s CFRP).
+    fe3d_patches : regions recorded from the 3-D FE model (``thermal.fe3d``) wherever a pose
+        sees them; each is solved once per pose, with the lamp at that pose.
     """
 
     def __init__(
@@ -78,6 +99,8 @@ class DigitalTwin:
         thermal_thickness_m: np.ndarray | None = None,
         emissivity: EmissivityModel | None = None,
         laminate: Callable[[float], Laminate] = paper_cfrp,
+        fe3d_patches: Sequence[Fe3dPatch] = (),
+        fe3d_options: Fe3dOptions | None = None,
     ) -> None:
         self.options = options or TwinOptionsModel()
         self.camera = camera
@@ -97,6 +120,30 @@ class DigitalTwin:
         self._intersector = RayMeshIntersector(scene)
         self.times_s, self.pulse_start_s = self._time_axis()
         self._responses = self._unit_responses()
+        self.fe3d_options = fe3d_options or Fe3dOptions()
+        self._patches = [self._patch(p) for p in fe3d_patches]
+        self.camera_from_lamp = _lamp_in_camera(cell)
+
+    def _patch(self, spec: Fe3dPatch) -> tuple[trimesh.Trimesh, np.ndarray, float]:
+        """The patch mesh, the part faces it is made of, and its one wall."""
+        sub = patch_from_mesh(self.mesh, np.asarray(spec.centre_m), spec.radius_m)
+        _, faces = cKDTree(self.mesh.triangles_center).query(sub.triangles_center)
+        walls = np.unique(np.round(self.wall_m[faces] / _THICKNESS_STEP_M))
+        if walls.size != 1:
+            raise ValueError(
+                f"fe3d patch at {spec.centre_m} spans {walls.size} walls; the 3-D model takes "
+                "one laminate per patch (move it off tube joints and defects)"
+            )
+        return sub, np.asarray(faces, dtype=np.int64), float(walls[0] * _THICKNESS_STEP_M)
+
+    def _boundary(self) -> Boundary:
+        b = self.options.boundary
+        return Boundary(
+            h_front_w_m2k=b.h_w_m2k,
+            h_back_w_m2k=b.h_w_m2k if b.h_back_w_m2k is None else b.h_back_w_m2k,
+            emissivity=b.emissivity,
+            ambient_k=b.ambient_k,
+        )
 
     def _time_axis(self) -> tuple[np.ndarray, float]:
         s = self.options.sampling
@@ -106,13 +153,7 @@ class DigitalTwin:
 
     def _unit_responses(self) -> dict[int, np.ndarray]:
         """Front-face rise per W/m^2 of peak absorbed flux, per thickness group (K/(W/m^2))."""
-        exc, b = self.options.excitation, self.options.boundary
-        boundary = Boundary(
-            h_front_w_m2k=b.h_w_m2k,
-            h_back_w_m2k=b.h_w_m2k if b.h_back_w_m2k is None else b.h_back_w_m2k,
-            emissivity=b.emissivity,
-            ambient_k=b.ambient_k,
-        )
+        exc, boundary = self.options.excitation, self._boundary()
         t_on = self.times_s - self.pulse_start_s
         both = np.concatenate([t_on, t_on - exc.pulse_s])
         out = {}
@@ -167,16 +208,17 @@ class DigitalTwin:
         flux = opts.excitation.absorbed_fraction * self.lamp.peak_irradiance_w_m2 * rel
         t_amb = opts.boundary.ambient_k
         n = self.times_s.size
-        frames = np.full((n, *faces.shape), t_amb, dtype=np.float64)
+        rise = np.zeros((n, faces.size))
         on = np.flatnonzero(faces.ravel() >= 0)
         keys = np.round(self.wall_m[faces.ravel()[on]] / _THICKNESS_STEP_M).astype(np.int64)
-        flat = frames.reshape(n, -1)
         for key in np.unique(keys):
             px = on[keys == key]
-            rise = self._responses[int(key)][:, None] * flux.ravel()[px][None, :]
-            e = eps.ravel()[px][None, :]
-            # a blackbody-calibrated camera sees eps T^4 + (1 - eps) T_amb^4 (reflected ambient)
-            flat[:, px] = (e * (t_amb + rise) ** 4 + (1.0 - e) * t_amb**4) ** 0.25
+            rise[:, px] = self._responses[int(key)][:, None] * flux.ravel()[px][None, :]
+        fe3d_faces = self._fe3d_rise(pose, faces.ravel(), rise)
+        e = eps.ravel()[None, :]
+        # a blackbody-calibrated camera sees eps T^4 + (1 - eps) T_amb^4 (reflected ambient)
+        frames = (e * (t_amb + rise) ** 4 + (1.0 - e) * t_amb**4) ** 0.25
+        frames = frames.reshape(n, *faces.shape)
         rng = np.random.default_rng([opts.seed, index])
         frames += rng.normal(0.0, opts.netd_k, frames.shape)
         thermogram = Thermogram(
@@ -187,4 +229,40 @@ class DigitalTwin:
             cold_frames=opts.sampling.cold_frames,
             metadata={"source": "digital twin (quadrupole per face)", "viewpoint": index},
         )
-        return TwinCapture(thermogram, faces, eps, self.intrinsics, pose, flux)
+        return TwinCapture(thermogram, faces, eps, self.intrinsics, pose, flux, fe3d_faces)
+
+    def _fe3d_rise(self, pose: np.ndarray, pixel_faces: np.ndarray, rise: np.ndarray) -> np.ndarray:
+        """Overwrite ``rise`` (n, pixels) on the pixels of every patch this pose sees."""
+        used = []
+        exc = self.options.excitation
+        footprint = LampFootprint(self.lamp)
+        excitation = Excitation(
+            power_w=exc.power_w,
+            pulse_s=exc.pulse_s,
+            absorbed_fraction=exc.absorbed_fraction,
+            footprint=footprint,
+            lag_s=exc.lag_s,
+            start_s=self.pulse_start_s,
+            enforce_bounds=False,
+        )
+        world_from_lamp = pose @ self.camera_from_lamp
+        for sub, faces, wall in self._patches:
+            seen = np.isin(pixel_faces, faces)
+            if not seen.any():
+                continue
+            res = solve_fe3d(
+                self.laminate(wall),
+                excitation,
+                self._boundary(),
+                self.times_s,
+                sub,
+                world_from_lamp=world_from_lamp,
+                options=self.fe3d_options,
+            )
+            face_rise = res.front_rise_k[:, sub.faces].mean(axis=2)  # (n, patch faces)
+            row = np.full(len(self.mesh.faces), -1, dtype=np.int64)
+            row[faces] = np.arange(len(faces))
+            px = np.flatnonzero(seen)
+            rise[:, px] = face_rise[:, row[pixel_faces[px]]]
+            used.append(faces)
+        return np.unique(np.concatenate(used)) if used else np.zeros(0, dtype=np.int64)

@@ -99,3 +99,48 @@ def test_sensor_noise_is_the_netd_and_seeded(scene) -> None:
     rise = a.thermogram.frames[70:].mean(axis=0) - cold.mean(axis=0)
     off = a.face_ids < 0
     assert np.abs(rise[off]).max() < 0.1 and rise[~off].max() > 1.0
+
+
+def test_the_lamp_lights_a_face_alike_in_the_1d_and_the_3d_model() -> None:
+    from planning.camera import Lamp
+    from service.twin import LampFootprint
+    from thermal.fe3d import lamp_irradiance_per_w
+
+    lamp = Lamp(power_w=350.0)
+    rng = np.random.default_rng(0)
+    pts = np.column_stack(
+        [rng.uniform(-0.2, 0.2, 50), rng.uniform(-0.2, 0.2, 50), rng.uniform(0.3, 0.8, 50)]
+    )
+    normals = rng.normal(size=(50, 3)) - [0.0, 0.0, 3.0]
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    planning = lamp.peak_irradiance_w_m2 * lamp.relative_irradiance(pts, normals)
+    thermal = lamp.power_w * lamp_irradiance_per_w(LampFootprint(lamp), pts, normals, np.eye(4))
+    np.testing.assert_allclose(thermal, planning, rtol=1e-10, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_a_fe3d_patch_agrees_with_the_1d_faces_where_1d_holds(scene) -> None:
+    from service.twin import Fe3dPatch
+
+    part, cell, pose = scene
+    mesh = cell.world_mesh_of_part()
+    target = np.array([*mesh.bounds.mean(axis=0)[:2], mesh.bounds[1, 2]])
+    opts = TwinOptionsModel(
+        sampling=SamplingModel(frame_rate_hz=10.0, duration_s=15.0, cold_frames=5),
+        boundary=BoundaryModel(emissivity=0.0),  # linear losses in both models
+        netd_k=0.0,
+        pixel_binning=8,
+    )
+    plain = DigitalTwin(part, cell, Camera(), opts).capture(pose)
+    patch = Fe3dPatch(tuple(target), 0.03)
+    twin = DigitalTwin(part, cell, Camera(), opts, fe3d_patches=[patch])
+    cap = twin.capture(pose)
+    assert cap.fe3d_faces.size > 10
+    px = np.isin(cap.face_ids, cap.fe3d_faces)
+    assert px.sum() > 5 and not np.array_equal(cap.thermogram.frames, plain.thermogram.frames)
+    # the wall is thin against the footprint: 3-D and 1-D agree to a few per cent of the peak
+    a = cap.thermogram.frames[:, px].astype(np.float64) - 292.88
+    b = plain.thermogram.frames[:, px].astype(np.float64) - 292.88
+    assert np.max(np.abs(a - b)) < 0.03 * np.max(b)
+    # and outside the patch nothing changed
+    np.testing.assert_array_equal(cap.thermogram.frames[:, ~px], plain.thermogram.frames[:, ~px])
