@@ -208,16 +208,17 @@ class DigitalTwin:
         flux = opts.excitation.absorbed_fraction * self.lamp.peak_irradiance_w_m2 * rel
         t_amb = opts.boundary.ambient_k
         n = self.times_s.size
-        rise = np.zeros((n, faces.size))
+        rise = np.zeros((n, faces.size))  # only the on-part pixels are filled
         on = np.flatnonzero(faces.ravel() >= 0)
         keys = np.round(self.wall_m[faces.ravel()[on]] / _THICKNESS_STEP_M).astype(np.int64)
         for key in np.unique(keys):
             px = on[keys == key]
             rise[:, px] = self._responses[int(key)][:, None] * flux.ravel()[px][None, :]
         fe3d_faces = self._fe3d_rise(pose, faces.ravel(), rise)
-        e = eps.ravel()[None, :]
+        frames = np.full((n, faces.size), t_amb)
+        e = eps.ravel()[on][None, :]
         # a blackbody-calibrated camera sees eps T^4 + (1 - eps) T_amb^4 (reflected ambient)
-        frames = (e * (t_amb + rise) ** 4 + (1.0 - e) * t_amb**4) ** 0.25
+        frames[:, on] = (e * (t_amb + rise[:, on]) ** 4 + (1.0 - e) * t_amb**4) ** 0.25
         frames = frames.reshape(n, *faces.shape)
         rng = np.random.default_rng([opts.seed, index])
         frames += rng.normal(0.0, opts.netd_k, frames.shape)

@@ -1,0 +1,106 @@
+"""A virtual inspection: the twin records every visited pose, the analysis turns each record
+into a thickness map, the maps go onto the mesh (per face, the pose of highest emissivity, the
+paper's rule), and the result is scored against the part's truth."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from api_schemas.analysis import AnalysisOptionsModel
+from planning.parts import Part
+from service.twin.camera import DigitalTwin
+from service.twin.evaluate import DefectScore, Table2Row, score_defect, table2_rows
+from thermal.analysis import AnalysisOptions, analyse
+from thermal.mapping import CameraView, MeshMap, map_to_mesh
+
+__all__ = ["DEFECT_WALL_FRACTION", "VirtualInspection", "inspect_virtually"]
+
+Progress = Callable[[str, float, str], None]
+
+# A face whose measured wall is below 75 % of the CAD's nominal wall is called a defect: the
+# thickness methods resolve the paper's walls to a few per cent, and a delamination at half the
+# wall or shallower reads as a wall of its depth.
+DEFECT_WALL_FRACTION = 0.75
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
+class VirtualInspection:
+    """What the virtual inspection measured and how it compares with the truth.
+
+    face_thickness_m (F,) mapped wall (NaN unmeasured); face_defect (F,) bool called defects;
+    mesh_map the merge details (chosen view, its emissivity, overlaps); table2 the five
+    locations; defect the score against the true defect (None without one).
+    """
+
+    mesh_map: MeshMap
+    face_thickness_m: np.ndarray
+    face_defect: np.ndarray
+    table2: tuple[Table2Row, ...]
+    defect: DefectScore | None
+    captures: int
+    seconds: dict[str, float]
+
+
+def _thickness_map(thermogram: object, options: AnalysisOptionsModel) -> np.ndarray:
+    """The analysis' per-pixel wall (h, w) m; the one call into the processing."""
+    result = analyse(thermogram, AnalysisOptions.from_schema(options))  # type: ignore[arg-type]
+    return np.asarray(result.thickness.thickness_m, dtype=np.float64)
+
+
+def inspect_virtually(
+    part: Part,
+    twin: DigitalTwin,
+    poses: Sequence[np.ndarray],
+    options: AnalysisOptionsModel,
+    *,
+    truth: np.ndarray | None = None,
+    depth_true_m: float | None = None,
+    progress: Progress | None = None,
+) -> VirtualInspection:
+    """Record, analyse and map every pose; score against ``truth`` (F,) bool when given.
+
+    Parameters
+    ----------
+    part : the part (its nominal wall per face is the CAD reference for defect calls).
+    twin : the cell's digital twin (its mesh is the part in the world frame).
+    poses : world_from_camera (4, 4) of each recorded pose, in visiting order.
+    options : how each record is analysed.
+    truth, depth_true_m : the true defect faces and depth, for the score.
+    """
+    report = progress or (lambda stage, fraction, message: None)
+    secs = {"capture": 0.0, "analysis": 0.0}
+    views = []
+    for k, pose in enumerate(poses):
+        report("inspect", k / max(1, len(poses)), f"pose {k + 1} of {len(poses)}")
+        t = time.perf_counter()
+        cap = twin.capture(pose, k)
+        secs["capture"] += time.perf_counter() - t
+        t = time.perf_counter()
+        values = _thickness_map(cap.thermogram, options)
+        secs["analysis"] += time.perf_counter() - t
+        views.append(CameraView(cap.intrinsics, cap.world_from_camera, values, cap.emissivity))
+    t = time.perf_counter()
+    mapped = map_to_mesh(twin.mesh, views)
+    secs["mapping"] = time.perf_counter() - t
+    report("inspect", 1.0, f"{int((mapped.face_view >= 0).sum())} faces measured")
+    thickness = mapped.face_values
+    nominal = np.asarray(part.face_thickness_m, dtype=np.float64)
+    called = np.isfinite(thickness) & (thickness < DEFECT_WALL_FRACTION * nominal)
+    score = None
+    if truth is not None:
+        score = score_defect(
+            part, np.asarray(truth, dtype=bool), called, depth_true_m or 0.0, thickness
+        )
+    return VirtualInspection(
+        mesh_map=mapped,
+        face_thickness_m=thickness,
+        face_defect=called,
+        table2=table2_rows(part, thickness),
+        defect=score,
+        captures=len(views),
+        seconds=secs,
+    )
