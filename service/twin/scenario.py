@@ -51,12 +51,26 @@ def demo_defect(part: Part) -> Delamination:
 
 
 def table2_patches(part: Part, cell: Cell, radius_m: float = 0.02) -> tuple[Fe3dPatch, ...]:
-    """A 3-D patch at each Table 2 location, centred on its most lamp-facing (upper) face."""
+    """A 3-D patch at each Table 2 location: on its tube only (one wall), on the side that faces
+    the robot and up (where the views and the lamp come from)."""
     world = cell.world_mesh_of_part()
+    centres, normals = world.triangles_center, world.face_normals
+    robot_side = -centres.mean(axis=0)
+    robot_side[2] = 0.0
+    towards = robot_side / np.linalg.norm(robot_side) + np.array([0.0, 0.0, 1.0])
+    towards /= np.linalg.norm(towards)
     out = []
     for loc in TABLE2:
         faces = location_faces(part, loc)
-        up = world.face_normals[faces, 2]
-        centre = world.triangles_center[faces[int(np.argmax(up))]]
-        out.append(Fe3dPatch((float(centre[0]), float(centre[1]), float(centre[2])), radius_m))
+        label = part.label_names.index(loc.tube)
+        others = np.flatnonzero(part.face_labels != label)
+        near_other = np.array(
+            [np.min(np.linalg.norm(centres[others] - centres[f], axis=1)) for f in faces]
+        )
+        ok = faces[near_other > radius_m + 0.005]
+        if ok.size == 0:
+            raise ValueError(f"no single-tube patch of {radius_m} m at {loc.tube} {loc.where}")
+        best = ok[int(np.argmax(normals[ok] @ towards))]
+        c = centres[best]
+        out.append(Fe3dPatch((float(c[0]), float(c[1]), float(c[2])), radius_m))
     return tuple(out)
