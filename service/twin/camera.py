@@ -200,8 +200,31 @@ class DigitalTwin:
         faces[np.flatnonzero(hit)[~front]] = -1  # back faces are not measured
         return faces.reshape(h, w), eps.reshape(h, w), irr.reshape(h, w)
 
-    def capture(self, world_from_camera: np.ndarray, index: int = 0) -> TwinCapture:
-        """The thermogram recorded at ``world_from_camera`` (viewpoint ``index`` seeds the noise)."""
+    def patch_emissivity(self, world_from_camera: np.ndarray) -> np.ndarray:
+        """(n_patches,) mean emissivity over each 3-D patch's pixels seen from a pose (0 unseen).
+
+        The paper's mapping takes each face from the pose of highest emissivity, so the pose
+        maximising this is the one whose record of a patch ends up on the mesh.
+        """
+        faces, eps, _ = self._view(np.asarray(world_from_camera, dtype=np.float64))
+        out = np.zeros(len(self._patches))
+        for k, (_, patch_faces, _) in enumerate(self._patches):
+            seen = np.isin(faces, patch_faces)
+            out[k] = float(eps[seen].mean()) if seen.any() else 0.0
+        return out
+
+    def capture(
+        self,
+        world_from_camera: np.ndarray,
+        index: int = 0,
+        *,
+        patches: Sequence[int] | None = None,
+    ) -> TwinCapture:
+        """The thermogram recorded at ``world_from_camera`` (viewpoint ``index`` seeds the noise).
+
+        ``patches`` limits the 3-D model to those patch indices (default: every patch the pose
+        sees; ``()`` records everything with the 1-D model).
+        """
         pose = np.asarray(world_from_camera, dtype=np.float64)
         faces, eps, rel = self._view(pose)
         opts = self.options
@@ -214,7 +237,7 @@ class DigitalTwin:
         for key in np.unique(keys):
             px = on[keys == key]
             rise[:, px] = self._responses[int(key)][:, None] * flux.ravel()[px][None, :]
-        fe3d_faces = self._fe3d_rise(pose, faces.ravel(), rise)
+        fe3d_faces = self._fe3d_rise(pose, faces.ravel(), rise, patches)
         frames = np.full((n, faces.size), t_amb)
         e = eps.ravel()[on][None, :]
         # a blackbody-calibrated camera sees eps T^4 + (1 - eps) T_amb^4 (reflected ambient)
@@ -232,7 +255,13 @@ class DigitalTwin:
         )
         return TwinCapture(thermogram, faces, eps, self.intrinsics, pose, flux, fe3d_faces)
 
-    def _fe3d_rise(self, pose: np.ndarray, pixel_faces: np.ndarray, rise: np.ndarray) -> np.ndarray:
+    def _fe3d_rise(
+        self,
+        pose: np.ndarray,
+        pixel_faces: np.ndarray,
+        rise: np.ndarray,
+        patches: Sequence[int] | None,
+    ) -> np.ndarray:
         """Overwrite ``rise`` (n, pixels) on the pixels of every patch this pose sees."""
         used = []
         exc = self.options.excitation
@@ -247,7 +276,9 @@ class DigitalTwin:
             enforce_bounds=False,
         )
         world_from_lamp = pose @ self.camera_from_lamp
-        for sub, faces, wall in self._patches:
+        chosen = range(len(self._patches)) if patches is None else patches
+        for k in chosen:
+            sub, faces, wall = self._patches[k]
             seen = np.isin(pixel_faces, faces)
             if not seen.any():
                 continue

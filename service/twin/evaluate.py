@@ -74,7 +74,12 @@ def location_faces(part: Part, loc: Table2Location) -> np.ndarray:
 
 
 def table2_rows(part: Part, face_thickness_m: np.ndarray) -> tuple[Table2Row, ...]:
-    """The Table 2 rows from a mapped per-face thickness (F,) m (NaN where not measured)."""
+    """The Table 2 rows from a mapped per-face thickness (F,) m (NaN where not measured).
+
+    Empty for a part that is not the demo frame (no Table 2 tubes among its labels).
+    """
+    if not all(loc.tube in part.label_names for loc in TABLE2):
+        return ()
     rows = []
     for loc in TABLE2:
         faces = location_faces(part, loc)

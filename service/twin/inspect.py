@@ -51,6 +51,13 @@ def _thickness_map(thermogram: object, options: AnalysisOptionsModel) -> np.ndar
     return np.asarray(result.thickness.thickness_m, dtype=np.float64)
 
 
+def _best_pose_per_patch(twin: DigitalTwin, poses: Sequence[np.ndarray]) -> list[int]:
+    if not poses:
+        return []
+    score = np.array([twin.patch_emissivity(p) for p in poses])  # (poses, patches)
+    return [int(i) if score[i, j] > 0 else -1 for j, i in enumerate(np.argmax(score, axis=0))]
+
+
 def inspect_virtually(
     part: Part,
     twin: DigitalTwin,
@@ -73,11 +80,14 @@ def inspect_virtually(
     """
     report = progress or (lambda stage, fraction, message: None)
     secs = {"capture": 0.0, "analysis": 0.0}
+    # each 3-D patch is solved for the pose whose record of it the mapping will keep (highest
+    # emissivity); the other poses record it with the 1-D model (they only verify there)
+    best = _best_pose_per_patch(twin, poses)
     views = []
     for k, pose in enumerate(poses):
         report("inspect", k / max(1, len(poses)), f"pose {k + 1} of {len(poses)}")
         t = time.perf_counter()
-        cap = twin.capture(pose, k)
+        cap = twin.capture(pose, k, patches=[j for j, b in enumerate(best) if b == k])
         secs["capture"] += time.perf_counter() - t
         t = time.perf_counter()
         values = _thickness_map(cap.thermogram, options)
