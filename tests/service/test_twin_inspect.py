@@ -26,7 +26,9 @@ def test_plate_wall_and_delamination_are_recovered_through_the_twin() -> None:
     world = cell.world_mesh_of_part()
     centre = np.array([*world.bounds.mean(axis=0)[:2], world.bounds[1, 2]])
     poses = [
-        look_at((centre + [dx, 0.0, 0.5])[None], (centre + [dx, 0.0, 0.0])[None])[0]
+        look_at(
+            (centre + np.array([dx, 0.0, 0.5]))[None], (centre + np.array([dx, 0.0, 0.0]))[None]
+        )[0]
         for dx in (-0.07, 0.07)
     ]
     twin = DigitalTwin(
