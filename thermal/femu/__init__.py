@@ -1,0 +1,27 @@
+"""FEMU: finite-element model updating with an adaptive response surface and a Gray-coded GA.
+
+- :mod:`~thermal.femu.gray_ga`: the Gray-coded genetic algorithm (any batch function).
+- :mod:`~thermal.femu.evaluator`: FE runs in batches through an executor, cached by input.
+- :mod:`~thermal.femu.surrogate`: scattered linear interpolation over the runs.
+- :mod:`~thermal.femu.ars`: ``ars_minimize``, the adaptive response surface.
+- :mod:`~thermal.femu.objective`: the thickness pipeline on a simulated, noisy thermogram.
+- :mod:`~thermal.femu.design`: excitation design (thickness error, time per view, Pareto set).
+- :mod:`~thermal.femu.material`: material updating against a measured thermogram.
+- :mod:`~thermal.femu.problem`: a FEMU SPEC run end to end (CLI and job kind).
+"""
+
+from thermal.femu.ars import ARSOptions, ARSResult, ars_minimize
+from thermal.femu.evaluator import BatchEvaluator, Evaluation, FERun
+from thermal.femu.gray_ga import GAOptions, GAResult, gray_ga_minimize
+
+__all__ = [
+    "ARSOptions",
+    "ARSResult",
+    "BatchEvaluator",
+    "Evaluation",
+    "FERun",
+    "GAOptions",
+    "GAResult",
+    "ars_minimize",
+    "gray_ga_minimize",
+]

@@ -1,0 +1,74 @@
+"""Scattered multidimensional linear interpolation over FE runs (the ARS response surface).
+
+Inside the convex hull of the runs the surrogate is the piecewise-linear interpolant on their
+Delaunay triangulation (``scipy.interpolate.LinearNDInterpolator``; ``numpy.interp`` in 1-D).
+Fallback outside the hull (documented choice): the value of the nearest run. The ARS design
+always contains the corners of the box, so the hull is the whole box and the fallback only
+acts on degenerate data (coplanar runs in a sub-space search, or fewer than d + 1 runs); a
+nearest-neighbour value there never invents a minimum the data do not show.
+
+A piecewise-linear interpolant of a scalar objective has its minimum at a data point, so the
+ARS interpolates the signed *residual* whenever the FE function gives one (thickness error,
+thermogram misfit): the norm of an interpolated residual has its minimum inside a simplex (the
+zero crossing of the thickness error, the least-squares point of a misfit), which is where the
+next FE run goes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
+from scipy.spatial import QhullError
+
+__all__ = ["LinearSurrogate"]
+
+
+class LinearSurrogate:
+    """Piecewise-linear interpolation of values (n, m) at points (n, d) in the unit cube.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, d)
+        Run inputs (normalised to [0, 1]).
+    values : ndarray, shape (n, m)
+        Residuals (or the objective as m = 1) of each run; non-finite rows are dropped.
+    """
+
+    def __init__(self, points: np.ndarray, values: np.ndarray) -> None:
+        p = np.asarray(points, dtype=np.float64)
+        v = np.asarray(values, dtype=np.float64)
+        v = v.reshape(v.shape[0], -1)
+        keep = np.all(np.isfinite(v), axis=1)
+        self.points, self.values = p[keep], v[keep]
+        self.dim = p.shape[1]
+        self._nearest = NearestNDInterpolator(self.points, self.values) if self.dim > 1 else None
+        self._linear: LinearNDInterpolator | None = None
+        if self.dim > 1 and self.points.shape[0] > self.dim:
+            try:
+                self._linear = LinearNDInterpolator(self.points, self.values, fill_value=np.nan)
+            except QhullError:
+                self._linear = None  # degenerate (coplanar) data: nearest run everywhere
+        if self.dim == 1:
+            order = np.argsort(self.points[:, 0], kind="stable")
+            self._x1 = self.points[order, 0]
+            self._v1 = self.values[order]
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Interpolated values, shape (k, m), at points x (k, d)."""
+        q = np.atleast_2d(np.asarray(x, dtype=np.float64))
+        if self.dim == 1:
+            cols = [np.interp(q[:, 0], self._x1, self._v1[:, j]) for j in range(self._v1.shape[1])]
+            return np.stack(cols, axis=1)
+        assert self._nearest is not None
+        if self._linear is None:
+            return np.asarray(self._nearest(q)).reshape(q.shape[0], -1)
+        out = np.asarray(self._linear(q)).reshape(q.shape[0], -1)
+        outside = ~np.all(np.isfinite(out), axis=1)
+        if np.any(outside):
+            out[outside] = np.asarray(self._nearest(q[outside])).reshape(-1, out.shape[1])
+        return out
+
+    def objective(self, x: np.ndarray) -> np.ndarray:
+        """Norm of the interpolated residual at x (k, d): shape (k,)."""
+        v = self(x)
+        return np.asarray(np.sqrt(np.sum(v * v, axis=1)))
