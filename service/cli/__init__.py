@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "service.cli.analyse",
     "service.cli.coverage",
     "service.cli.simulate",
+    "service.cli.femu",
 )
 
 

@@ -32,6 +32,7 @@ only random numbers (the GA's) come from ``seed``: a run is identical on any exe
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -52,6 +53,7 @@ __all__ = [
     "ars_minimize",
     "best_so_far",
     "check_bounds",
+    "illposedness_of",
 ]
 
 OnBatch = Callable[[int, int, float], None]
@@ -109,6 +111,7 @@ class IllPosedness:
 class ARSResult:
     """Outcome of :func:`ars_minimize`; ``runs`` is every FE run in submission order."""
 
+    bounds: np.ndarray  # (d, 2)
     x: np.ndarray  # (d,) best run's inputs, caller's units
     fun: float
     n_fe: int
@@ -333,21 +336,22 @@ def _clusters(starts: list[_Start], problem: _Problem, tol: float) -> list[VoteC
     return [VoteCluster(runs[r].x, runs[r].objective, votes[r], r) for r in reps]
 
 
-def _illposedness(
-    problem: _Problem, clusters: list[VoteCluster], tolerance: float, cluster_tol: float
-) -> IllPosedness:
-    obj = problem.objectives()
+def illposedness_of(result: ARSResult, tolerance: float, cluster_tol: float) -> IllPosedness:
+    """The ill-posedness check of a finished run with another objective tolerance."""
+    b = result.bounds
+    lo, span = b[:, 0], b[:, 1] - b[:, 0]
+    obj = np.array([r.objective for r in result.runs])
     best = float(np.min(obj))
     near = np.flatnonzero(obj <= best + tolerance)
-    u = problem.unit_points()[near]
+    u = (np.array([result.runs[i].x for i in near]) - lo) / span
     flatness = u.max(axis=0) - u.min(axis=0)
-    best_u = problem.to_u(clusters[0].x)
+    best_u = (result.clusters[0].x - lo) / span
     second = next(
         (
             c
-            for c in clusters[1:]
+            for c in result.clusters[1:]
             if c.objective <= best + tolerance
-            and np.linalg.norm(problem.to_u(c.x) - best_u) > cluster_tol
+            and np.linalg.norm((c.x - lo) / span - best_u) > cluster_tol
         ),
         None,
     )
@@ -441,7 +445,8 @@ def ars_minimize(
         tolerance = 0.05 * float(spread) if spread > 0 else 1e-12
     best = problem.ev.best
     votes = sum(c.votes for c in clusters)
-    return ARSResult(
+    result = ARSResult(
+        bounds=b,
         x=best.x,
         fun=best.objective,
         n_fe=len(problem.ev.runs),
@@ -452,5 +457,8 @@ def ars_minimize(
         clusters=tuple(clusters),
         n_starts=len(starts),
         majority=clusters[0].votes * 2 > votes,
-        illposed=_illposedness(problem, clusters, tolerance, options.cluster_tol),
+        illposed=IllPosedness(tolerance, True, np.zeros(d), (), None, 0),
+    )
+    return dataclasses.replace(
+        result, illposed=illposedness_of(result, tolerance, options.cluster_tol)
     )

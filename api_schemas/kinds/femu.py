@@ -1,0 +1,210 @@
+"""``femu`` job kind and ``thermoplan femu`` SPEC: excitation design and material updating.
+
+SI units throughout; the unit of each field is in its name and description.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from api_schemas.analysis import AnalysisOptionsModel
+from api_schemas.common import Frozen
+from api_schemas.jobs import _JobRequestBase
+from api_schemas.thermal import SimulationSpecModel
+
+__all__ = [
+    "DESIGN_PARAMETER_NAMES",
+    "MATERIAL_PARAMETER_NAMES",
+    "FemuDesignModel",
+    "FemuIllPosednessModel",
+    "FemuJobRequest",
+    "FemuMaterialModel",
+    "FemuParetoPointModel",
+    "FemuResultModel",
+    "FemuRunModel",
+    "FemuSpecModel",
+    "FemuVoteClusterModel",
+    "FemuVoteModel",
+]
+
+DESIGN_PARAMETER_NAMES = ("power_w", "pulse_s", "frame_rate_hz", "cooling_s")
+MATERIAL_PARAMETER_NAMES = ("diffusivity_m2s", "absorbed_fraction", "h_w_m2k")
+
+
+class FemuSpecModel(SimulationSpecModel):
+    """A FEMU problem: the simulation around it plus what to optimise and how hard."""
+
+    mode: Literal["design", "material"] = Field(
+        description="'design': lamp power, pulse, frame rate (and cooling) so that the pipeline's "
+        "thickness matches target_thickness_m; 'material': fit the laminate to 'measured'."
+    )
+    parameters: dict[str, tuple[float, float]] = Field(
+        min_length=1,
+        description="Parameter name -> [low, high] (SI). Design: power_w (W), pulse_s (s), "
+        "frame_rate_hz (Hz), cooling_s (s, record after the pulse); material: diffusivity_m2s "
+        "(m^2/s, structural layers), absorbed_fraction (-), h_w_m2k (W/(m^2 K)).",
+    )
+    target_thickness_m: float | list[float] | None = Field(
+        default=None,
+        description="Design: expected wall thickness in m (paint included); a list shares one "
+        "design among several measurement points (RMS of their errors).",
+    )
+    measured: str | None = Field(
+        default=None,
+        description="Material (CLI): path of the measured thermogram of an area of the "
+        "laminate's known thickness; the job takes measured_thermogram_id instead.",
+    )
+    budget: int = Field(default=60, ge=3, le=5000, description="Largest number of FE runs.")
+    seed: int = Field(default=0, ge=0, description="Seed of every random choice.")
+    multistart: bool = Field(
+        default=True, description="Multi-start from the design corners and centre (majority vote)."
+    )
+    analysis: AnalysisOptionsModel = Field(
+        default_factory=AnalysisOptionsModel,
+        description="Design: thickness pipeline options applied to each simulated record.",
+    )
+    netd_k: float = Field(
+        default=0.05, ge=0, description="Design: camera noise (NETD) in K added to each record."
+    )
+    noise_pixels: int = Field(
+        default=16,
+        ge=1,
+        le=4096,
+        description="Design: pixels of the noisy patch (median thickness).",
+    )
+    tolerance_m: float = Field(
+        default=0.1e-3, gt=0, description="Design: accepted thickness error in m (0.1 mm)."
+    )
+    max_rise_k: float = Field(
+        default=40.0, gt=0, description="Design: resin-safe limit of the peak surface rise, K."
+    )
+    min_snr: float = Field(default=40.0, ge=0, description="Design: minimum peak rise / NETD.")
+    time_weight: float = Field(
+        default=1.0,
+        ge=0,
+        description="Design: weight of the time-per-view term (0: thickness error only).",
+    )
+
+    @model_validator(mode="after")
+    def _check_mode(self) -> FemuSpecModel:
+        names = DESIGN_PARAMETER_NAMES if self.mode == "design" else MATERIAL_PARAMETER_NAMES
+        for name, (low, high) in self.parameters.items():
+            if name not in names:
+                raise ValueError(
+                    f"parameters: {name!r} is not a {self.mode} parameter; allowed: {list(names)}"
+                )
+            if not low < high:
+                raise ValueError(f"parameters.{name}: low must be < high; got [{low}, {high}]")
+        if self.mode == "design":
+            targets = self.target_thickness_m
+            if targets is None or (isinstance(targets, list) and not targets):
+                raise ValueError("target_thickness_m is required for mode='design'")
+            if min(targets if isinstance(targets, list) else [targets]) <= 0:
+                raise ValueError("target_thickness_m must be > 0 m")
+        return self
+
+
+class FemuJobRequest(_JobRequestBase):
+    """`kind = femu`: excitation design or material updating with FE runs on the executor."""
+
+    kind: Literal["femu"]
+    spec: FemuSpecModel
+    measured_thermogram_id: str | None = Field(
+        default=None,
+        pattern=r"^[0-9a-f]{64}$",
+        description="Material mode: thermogram uploaded with `POST /v1/thermograms`.",
+    )
+
+
+class FemuRunModel(Frozen):
+    """One FE run of the history."""
+
+    index: int = Field(description="Position in the history (submission order).")
+    batch: int = Field(description="FE batch the run was part of (0 = central-composite start).")
+    inputs: dict[str, float] = Field(description="Parameter values, SI.")
+    objective: float = Field(description="Objective: norm of the residual (m or K).")
+    info: dict[str, float] = Field(description="By-products: thickness found, peak rise, time...")
+
+
+class FemuVoteClusterModel(Frozen):
+    """A minimum the multi-start converged to."""
+
+    inputs: dict[str, float] = Field(description="Parameter values, SI.")
+    objective: float
+    votes: int = Field(description="Starts that ended here.")
+
+
+class FemuVoteModel(Frozen):
+    """The majority vote of the multi-start."""
+
+    n_starts: int
+    majority: bool = Field(description="The best minimum holds more than half of the votes.")
+    clusters: list[FemuVoteClusterModel] = Field(description="Minima, best first.")
+
+
+class FemuIllPosednessModel(Frozen):
+    """Is the minimum unique within the bounds, and how flat is it?"""
+
+    tolerance: float = Field(description="Objective tolerance of the check (objective units).")
+    unique: bool = Field(description="No distinct second minimum within the tolerance.")
+    ill_posed: bool = Field(description="Not unique, or some parameter is flat.")
+    flatness: dict[str, float] = Field(
+        description="Extent of the near-optimal runs as a fraction of each parameter's range."
+    )
+    flat_parameters: list[str] = Field(description="Parameters with flatness > 0.2.")
+    second_minimum: FemuVoteClusterModel | None = None
+    near_optimal_runs: int
+
+
+class FemuParetoPointModel(Frozen):
+    """A non-dominated design: thickness error against inspection time per view."""
+
+    inputs: dict[str, float]
+    max_thickness_error_m: float
+    time_per_view_s: float
+
+
+class FemuDesignModel(Frozen):
+    """The chosen design: the shortest feasible run within the thickness tolerance."""
+
+    chosen: dict[str, float] = Field(
+        description="power_w, pulse_s, frame_rate_hz, cooling_s of the chosen design."
+    )
+    time_per_view_s: float = Field(description="Cold frames + pulse + cooling, s.")
+    paper_time_per_view_s: float = Field(description="The paper's 1 + 5 + 20 s protocol.")
+    max_thickness_error_m: float
+    within_tolerance: bool
+    peak_rise_k: float
+    snr: float
+    pareto: list[FemuParetoPointModel] = Field(description="Non-dominated runs by time.")
+
+
+class FemuMaterialModel(Frozen):
+    """The fitted material."""
+
+    rms_misfit_k: float = Field(description="RMS of model - measured rise, K.")
+    laminate_diffusivity_m2s: float = Field(
+        description="Effective through-thickness diffusivity of the fitted laminate (paint "
+        "included), m^2/s: pass it to `thermoplan analyse --diffusivity-m2s`."
+    )
+
+
+class FemuResultModel(Frozen):
+    """Outcome of a FEMU run (result.json of ``thermoplan femu``)."""
+
+    kind: Literal["femu"] = "femu"
+    mode: Literal["design", "material"]
+    optimum: dict[str, float] = Field(description="Best parameter values, SI.")
+    objective: float = Field(description="Objective at the optimum (m for design, K material).")
+    fe_calls: int = Field(description="Distinct FE runs made.")
+    fe_batches: int = Field(description="Batches sent to the executor.")
+    influence: dict[str, float] = Field(description="Main effect of each parameter (corners).")
+    major_parameters: list[str]
+    vote: FemuVoteModel
+    illposedness: FemuIllPosednessModel
+    history: list[FemuRunModel] = Field(description="Every FE run, in submission order.")
+    design: FemuDesignModel | None = None
+    material: FemuMaterialModel | None = None
+    seconds: float = Field(description="Wall time, s.")
