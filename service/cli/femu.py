@@ -71,16 +71,16 @@ def _measured(spec: FemuSpecModel, spec_path: Path) -> Thermogram | None:
 @contextmanager
 def _executor(dask: str | None, workers: int) -> Iterator[Executor | None]:
     if dask:
-        from distributed import Client
+        from service.executor import dask_executor
 
         try:
-            client = Client(dask, timeout=30)
+            executor = dask_executor(dask)
         except (OSError, TimeoutError) as exc:
             raise _bad(f"cannot reach the Dask scheduler at {dask}: {exc}", "--dask") from exc
         try:
-            yield client.get_executor()
+            yield executor
         finally:
-            client.close()
+            executor.shutdown()
     elif workers > 0:
         pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
         try:

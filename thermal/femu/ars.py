@@ -65,16 +65,20 @@ class ARSOptions:
 
     multistart: bool = True  # corners + centre (the paper's multi-start); False: centre only
     initial_half_width: float = 0.5  # a corner's region reaches the centre: shared basins merge
+    adopt_radius: float = 0.25  # after that, a start adopts only runs this near (no basin hops)
     min_half_width: float = 2e-3  # 0.2 % of a range: below any FE model's parameter accuracy
     shrink: float = 0.5  # zoom factor per unsuccessful cycle
     major_fraction: float = 0.2  # influence below 20 % of the largest: minor parameter
     major_phase_shrinks: int = 2  # zoom steps on the major parameters before freeing all
+    zoom_window: float = 5.0  # the surrogate uses the runs within 5 h of the incumbent
     duplicate_tol: float = 0.05  # a surrogate optimum closer than 0.05 h to a run is no news
     cluster_tol: float = 0.05  # final incumbents closer than this are the same minimum
     ga: GAOptions = field(
         default_factory=lambda: GAOptions(population=24, generations=20, stall_generations=8)
     )  # the surrogate costs microseconds; 480 evaluations per proposal are plenty
     ga_resolution: float = 1e-4  # of the trust region's width
+    # 2 FE runs per minor parameter at the end: the best point with it at either bound.
+    flatness_probes: bool = True
 
 
 @dataclass(frozen=True)
@@ -147,6 +151,7 @@ class _Start:
     phase: int  # 1: major parameters only, 2: all
     cursor: int = 0
     move: np.ndarray | None = None  # last successful pan, for the pattern step
+    pair: tuple[int, np.ndarray, float] | None = None  # last axial pair: axis, centre, h
     active: bool = True
     merged_into: int | None = None
 
@@ -200,6 +205,23 @@ def _surrogate(problem: _Problem) -> tuple[LinearSurrogate, bool]:
     return LinearSurrogate(problem.unit_points(), values), residual
 
 
+def _zoomed(
+    surrogate: tuple[LinearSurrogate, bool], s: _Start, problem: _Problem, options: ARSOptions
+) -> tuple[LinearSurrogate, bool]:
+    """Zoom: the surrogate over the runs near the incumbent (within ``zoom_window`` h).
+
+    Far runs make long simplices that average the local shape away; the global surface is
+    kept when the window holds too few runs for a full-dimensional triangulation.
+    """
+    sur, residual = surrogate
+    if not residual:
+        return surrogate
+    near = np.all(np.abs(sur.points - s.centre) <= options.zoom_window * s.h, axis=1)
+    if np.count_nonzero(near) < 2 * (problem.d + 1):
+        return surrogate
+    return LinearSurrogate(sur.points[near], sur.values[near]), True
+
+
 def _propose(
     s: _Start,
     index: int,
@@ -210,7 +232,7 @@ def _propose(
     seed: int,
 ) -> tuple[list[np.ndarray], bool]:
     """Points start s asks to run this round, and whether they come from the surrogate."""
-    sur, residual = surrogate
+    sur, residual = _zoomed(surrogate, s, problem, options)
     lo = np.clip(s.centre - s.h, 0.0, 1.0)
     hi = np.clip(s.centre + s.h, 0.0, 1.0)
     free = [i for i in axes if hi[i] > lo[i]]
@@ -237,6 +259,11 @@ def _propose(
         nearest = np.min(np.linalg.norm(problem.unit_points() - cand, axis=1))
         if nearest > options.duplicate_tol * s.h and ga.fun < incumbent_obj:
             return [cand], True
+    # Scalar objective: the 1-D quadratic through the last axial pair and its centre (the
+    # central-composite response surface along one axis) gives the next point.
+    vertex = _axial_vertex(s, problem)
+    if vertex is not None:
+        return [vertex], False
     # Pattern step (Hooke-Jeeves): after a successful pan, try the same move again.
     if s.move is not None:
         p = np.clip(s.centre + s.move, 0.0, 1.0)
@@ -254,12 +281,41 @@ def _propose(
             if p[axis] != s.centre[axis] and problem.ev.lookup(problem.to_x(p)) is None:
                 pts.append(p)
         if pts:
+            s.pair = (axis, s.centre.copy(), s.h)
             return pts, False
     return [], False
 
 
-def _region_best(s: _Start, problem: _Problem, u: np.ndarray, obj: np.ndarray) -> int:
-    inside = np.all(np.abs(u - s.centre) <= s.h + 1e-12, axis=1)
+def _axial_vertex(s: _Start, problem: _Problem) -> np.ndarray | None:
+    """Minimum of the parabola through f(c - h e), f(c), f(c + h e) of the last axial pair."""
+    if s.pair is None:
+        return None
+    axis, c, h = s.pair
+    s.pair = None
+    values = []
+    for t in (-h, 0.0, h):
+        p = c.copy()
+        p[axis] += t
+        run = problem.ev.lookup(problem.to_x(p)) if 0.0 <= p[axis] <= 1.0 else None
+        if run is None or not np.isfinite(run.objective):
+            return None
+        values.append(run.objective)
+    fm, f0, fp = values
+    curvature = fm - 2.0 * f0 + fp
+    if curvature <= 0:
+        return None
+    t_star = float(np.clip(0.5 * h * (fm - fp) / curvature, -h, h))
+    if abs(t_star) < 0.05 * h or abs(abs(t_star) - h) < 0.05 * h:
+        return None  # at a run already made: no news
+    p = s.centre.copy()
+    p[axis] = np.clip(c[axis] + t_star, 0.0, 1.0)
+    return p if problem.ev.lookup(problem.to_x(p)) is None else None
+
+
+def _region_best(
+    s: _Start, problem: _Problem, u: np.ndarray, obj: np.ndarray, radius: float
+) -> int:
+    inside = np.all(np.abs(u - s.centre) <= radius + 1e-12, axis=1)
     inside[s.incumbent] = True
     idx = np.flatnonzero(inside)
     return int(idx[np.lexsort((idx, obj[idx]))][0])
@@ -278,7 +334,7 @@ def _update(
         if not s.active:
             continue
         before, centre_before = obj[s.incumbent], s.centre.copy()
-        _adopt(s, problem, u, obj)
+        _adopt(s, problem, u, obj, min(s.h, options.adopt_radius))
         n_active = len(major) if s.phase == 1 else problem.d
         step = float(np.max(np.abs(s.centre - centre_before)))
         factor = options.shrink ** (1.0 / max(n_active, 1))
@@ -286,7 +342,7 @@ def _update(
             s.h *= factor if props else options.shrink  # nothing left to run: zoom at once
         else:
             s.move = s.centre - centre_before
-            if step >= 0.5 * s.h:  # a long successful step: the region was too small
+            if step >= 0.25 * s.h:  # a real step (not a hair's breadth): trust more
                 s.h = min(s.h / factor, options.initial_half_width)
         if s.phase == 1 and s.h <= h_switch * (1 + 1e-9):
             s.phase, s.h = 2, max(s.h, h_switch)
@@ -295,9 +351,9 @@ def _update(
     _merge(starts)
 
 
-def _adopt(s: _Start, problem: _Problem, u: np.ndarray, obj: np.ndarray) -> None:
-    """Pan: the start's incumbent becomes the best run inside its trust region."""
-    s.incumbent = _region_best(s, problem, u, obj)
+def _adopt(s: _Start, problem: _Problem, u: np.ndarray, obj: np.ndarray, radius: float) -> None:
+    """Pan: the start's incumbent becomes the best run within ``radius`` of its centre."""
+    s.incumbent = _region_best(s, problem, u, obj, radius)
     s.centre = u[s.incumbent].copy()
 
 
@@ -336,6 +392,17 @@ def _clusters(starts: list[_Start], problem: _Problem, tol: float) -> list[VoteC
     return [VoteCluster(runs[r].x, runs[r].objective, votes[r], r) for r in reps]
 
 
+def _probes(u_best: np.ndarray, axes: Sequence[int]) -> list[np.ndarray]:
+    """The best point with one parameter at its low, then its high bound (flatness check)."""
+    out = []
+    for i in axes:
+        for end in (0.0, 1.0):
+            p = u_best.copy()
+            p[i] = end
+            out.append(p)
+    return out
+
+
 def illposedness_of(result: ARSResult, tolerance: float, cluster_tol: float) -> IllPosedness:
     """The ill-posedness check of a finished run with another objective tolerance."""
     b = result.bounds
@@ -346,6 +413,16 @@ def illposedness_of(result: ARSResult, tolerance: float, cluster_tol: float) -> 
     u = (np.array([result.runs[i].x for i in near]) - lo) / span
     flatness = u.max(axis=0) - u.min(axis=0)
     best_u = (result.clusters[0].x - lo) / span
+    # The end probes: a parameter whose two bounds are both near-optimal is flat throughout.
+    near_u = {tuple(np.round(x, 12)) for x in u}
+    for i in range(best_u.size):
+        ends = []
+        for end in (0.0, 1.0):
+            p = best_u.copy()
+            p[i] = end
+            ends.append(tuple(np.round(p, 12)) in near_u)
+        if all(ends):
+            flatness[i] = 1.0
     second = next(
         (
             c
@@ -418,10 +495,14 @@ def ars_minimize(
     ]
     u0, obj0 = problem.unit_points(), problem.objectives()
     for s in starts:
-        _adopt(s, problem, u0, obj0)
+        _adopt(s, problem, u0, obj0, options.initial_half_width)
     _merge(starts)
+    # Flatness probes for the minor parameters only: a major one moved the objective by at
+    # least major_fraction of the largest main effect, so it is not flat across its range.
+    minor = [i for i in range(d) if i not in major]
+    n_probes = 2 * len(minor) if options.flatness_probes and budget >= n_ccd + 4 * d else 0
     rnd = 0
-    while problem.ev.remaining > 0 and any(s.active for s in starts):
+    while problem.ev.remaining > n_probes and any(s.active for s in starts):
         surrogate = _surrogate(problem)
         proposals: list[list[np.ndarray]] = []
         for j, s in enumerate(starts):
@@ -432,10 +513,12 @@ def ars_minimize(
             ga_seed = int(np.random.SeedSequence([seed, rnd, j]).generate_state(1)[0])
             pts, _ = _propose(s, j, problem, surrogate, axes, options, ga_seed)
             proposals.append(pts)
-        flat = [p for props in proposals for p in props]
+        flat = [p for props in proposals for p in props][: problem.ev.remaining - n_probes]
         problem.run(flat)
         _update(starts, proposals, problem, major, options)
         rnd += 1
+    if n_probes:
+        problem.run(_probes(problem.to_u(problem.ev.best.x), minor))
     clusters = _clusters(starts, problem, options.cluster_tol)
     obj = problem.objectives()
     if tolerance is None:
