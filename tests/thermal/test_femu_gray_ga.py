@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -22,7 +24,7 @@ def test_gray_code_is_a_bijection_with_one_bit_between_neighbours() -> None:
     g = binary_to_gray(n)
     assert np.array_equal(np.sort(g), n)
     assert np.array_equal(gray_to_binary(g), n)
-    flips = np.array([bin(int(a ^ b)).count("1") for a, b in zip(g[:-1], g[1:], strict=True)])
+    flips = np.array([bin(int(a ^ b)).count("1") for a, b in itertools.pairwise(g)])
     assert np.all(flips == 1)
 
 
