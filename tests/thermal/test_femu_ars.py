@@ -46,6 +46,7 @@ def test_sphere_optimum_with_a_tenth_of_the_ga_calls() -> None:
     assert _ga_calls_to_reach(sphere, bounds, r.fun, seed=0) >= 10 * r.n_fe
 
 
+@pytest.mark.slow
 def test_rosenbrock_residual_reaches_the_valley_floor() -> None:
     r = ars_minimize(rosenbrock_residual, [[-2.0, 2.0], [-1.0, 3.0]], budget=150, seed=0)
     assert np.max(np.abs(r.x - 1.0)) < 0.01
@@ -78,6 +79,7 @@ def _signature(r):  # type: ignore[no-untyped-def]
     return [(run.x.tobytes(), run.objective, run.batch) for run in r.runs]
 
 
+@pytest.mark.slow
 def test_identical_on_any_executor() -> None:
     bounds = [[-2.0, 2.0], [-1.0, 3.0]]
     here = ars_minimize(rosenbrock_residual, bounds, budget=40, seed=5)
@@ -126,7 +128,7 @@ def test_surrogate_is_exact_on_linear_data_and_falls_back_to_the_nearest_run() -
     values = np.stack([pts @ coef + 0.25, -(pts @ coef)], axis=1)
     s = LinearSurrogate(pts, values)
     hull_q = 0.25 + 0.5 * rng.random((20, 3))
-    inside = np.all(np.isfinite(s._linear(hull_q)), axis=1)  # type: ignore[union-attr]
+    inside = s._tri.find_simplex(hull_q) >= 0  # type: ignore[union-attr]
     q = hull_q[inside]
     assert q.shape[0] > 5
     np.testing.assert_allclose(s(q)[:, 0], q @ coef + 0.25, atol=1e-12)

@@ -1,7 +1,7 @@
 """Scattered multidimensional linear interpolation over FE runs (the ARS response surface).
 
 Inside the convex hull of the runs the surrogate is the piecewise-linear interpolant on their
-Delaunay triangulation (``scipy.interpolate.LinearNDInterpolator``; ``numpy.interp`` in 1-D).
+Delaunay triangulation (barycentric weights on ``scipy.spatial.Delaunay``; ``numpy.interp`` in 1-D).
 Fallback outside the hull (documented choice): the value of the nearest run. The ARS design
 always contains the corners of the box, so the hull is the whole box and the fallback only
 acts on degenerate data (coplanar runs in a sub-space search, or fewer than d + 1 runs); a
@@ -17,8 +17,7 @@ next FE run goes.
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
-from scipy.spatial import QhullError
+from scipy.spatial import Delaunay, QhullError, cKDTree
 
 __all__ = ["LinearSurrogate"]
 
@@ -41,13 +40,13 @@ class LinearSurrogate:
         keep = np.all(np.isfinite(v), axis=1)
         self.points, self.values = p[keep], v[keep]
         self.dim = p.shape[1]
-        self._nearest = NearestNDInterpolator(self.points, self.values) if self.dim > 1 else None
-        self._linear: LinearNDInterpolator | None = None
+        self._tree = cKDTree(self.points) if self.dim > 1 else None
+        self._tri: Delaunay | None = None
         if self.dim > 1 and self.points.shape[0] > self.dim:
             try:
-                self._linear = LinearNDInterpolator(self.points, self.values, fill_value=np.nan)
+                self._tri = Delaunay(self.points)
             except QhullError:
-                self._linear = None  # degenerate (coplanar) data: nearest run everywhere
+                self._tri = None  # degenerate (coplanar) data: nearest run everywhere
         if self.dim == 1:
             order = np.argsort(self.points[:, 0], kind="stable")
             self._x1 = self.points[order, 0]
@@ -59,13 +58,20 @@ class LinearSurrogate:
         if self.dim == 1:
             cols = [np.interp(q[:, 0], self._x1, self._v1[:, j]) for j in range(self._v1.shape[1])]
             return np.stack(cols, axis=1)
-        assert self._nearest is not None
-        if self._linear is None:
-            return np.asarray(self._nearest(q)).reshape(q.shape[0], -1)
-        out = np.asarray(self._linear(q)).reshape(q.shape[0], -1)
-        outside = ~np.all(np.isfinite(out), axis=1)
-        if np.any(outside):
-            out[outside] = np.asarray(self._nearest(q[outside])).reshape(-1, out.shape[1])
+        assert self._tree is not None
+        out = np.empty((q.shape[0], self.values.shape[1]))
+        simplex = self._tri.find_simplex(q) if self._tri is not None else np.full(q.shape[0], -1)
+        inside = simplex >= 0
+        if np.any(inside):
+            assert self._tri is not None
+            t = self._tri.transform[simplex[inside]]  # (k, d+1, d)
+            bary = np.einsum("kij,kj->ki", t[:, : self.dim], q[inside] - t[:, self.dim])
+            weights = np.concatenate([bary, 1.0 - bary.sum(axis=1, keepdims=True)], axis=1)
+            vertex_values = self.values[self._tri.simplices[simplex[inside]]]  # (k, d+1, m)
+            out[inside] = np.einsum("kv,kvm->km", weights, vertex_values)
+        if not np.all(inside):
+            _, nearest = self._tree.query(q[~inside])
+            out[~inside] = self.values[np.asarray(nearest)]
         return out
 
     def objective(self, x: np.ndarray) -> np.ndarray:
