@@ -46,7 +46,9 @@ class Evaluation:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "residual", np.atleast_1d(np.asarray(self.residual, float)))
-        object.__setattr__(self, "info", MappingProxyType(dict(self.info)))
+        # A plain dict: the evaluation travels back from worker processes (mappingproxy
+        # does not pickle).
+        object.__setattr__(self, "info", dict(self.info))
 
 
 def objective_of(residual: np.ndarray) -> float:

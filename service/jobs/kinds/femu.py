@@ -48,9 +48,8 @@ def run(request: FemuJobRequest, ctx: JobContext) -> FemuResultModel:
 
     # A ThermalError (bad parameters for this laminate) is reported by the worker as input.
     result = run_femu(spec, measured, ctx.executor, on_batch)
-    ctx.add_artifact("result.json", "application/json", result.model_dump_json(indent=2).encode())
     ctx.add_artifact("convergence.png", "image/png", convergence_png(result))
-    return result
+    return result  # the worker stores it as the result.json artifact
 
 
 KIND = JobKind(
