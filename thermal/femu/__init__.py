@@ -4,6 +4,7 @@
 - :mod:`~thermal.femu.evaluator`: FE runs in batches through an executor, cached by input.
 - :mod:`~thermal.femu.surrogate`: scattered linear interpolation over the runs.
 - :mod:`~thermal.femu.ars`: ``ars_minimize``, the adaptive response surface.
+- :mod:`~thermal.femu.wellposed`: majority-vote clusters and the ill-posedness check.
 - :mod:`~thermal.femu.objective`: the thickness pipeline on a simulated, noisy thermogram.
 - :mod:`~thermal.femu.design`: excitation design (thickness error, time per view, Pareto set).
 - :mod:`~thermal.femu.material`: material updating against a measured thermogram.

@@ -32,7 +32,6 @@ only random numbers (the GA's) come from ``seed``: a run is identical on any exe
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -44,6 +43,7 @@ from thermal.errors import ThermalError
 from thermal.femu.evaluator import BatchEvaluator, FEFunction, FERun
 from thermal.femu.gray_ga import GAOptions, gray_ga_minimize
 from thermal.femu.surrogate import LinearSurrogate
+from thermal.femu.wellposed import IllPosedness, VoteCluster, end_probes, illposedness
 
 __all__ = [
     "ARSOptions",
@@ -53,7 +53,6 @@ __all__ = [
     "ars_minimize",
     "best_so_far",
     "check_bounds",
-    "illposedness_of",
 ]
 
 OnBatch = Callable[[int, int, float], None]
@@ -79,36 +78,6 @@ class ARSOptions:
     ga_resolution: float = 1e-4  # of the trust region's width
     # 2 FE runs per minor parameter at the end: the best point with it at either bound.
     flatness_probes: bool = True
-
-
-@dataclass(frozen=True)
-class VoteCluster:
-    """One minimum the starts converged to: inputs (d,), objective, votes, its run index."""
-
-    x: np.ndarray
-    objective: float
-    votes: int
-    run_index: int
-
-
-@dataclass(frozen=True)
-class IllPosedness:
-    """Is the minimum unique within the bounds, and how flat is it?
-
-    ``flatness`` (d,): extent of the runs within ``tolerance`` of the best, per parameter, as a
-    fraction of its range. ``second_minimum``: a distinct vote cluster within the tolerance.
-    """
-
-    tolerance: float
-    unique: bool
-    flatness: np.ndarray
-    flat_parameters: tuple[int, ...]
-    second_minimum: VoteCluster | None
-    near_optimal_runs: int
-
-    @property
-    def ill_posed(self) -> bool:
-        return not self.unique or bool(self.flat_parameters)
 
 
 @dataclass(frozen=True)
@@ -224,7 +193,6 @@ def _zoomed(
 
 def _propose(
     s: _Start,
-    index: int,
     problem: _Problem,
     surrogate: tuple[LinearSurrogate, bool],
     axes: tuple[int, ...],
@@ -392,48 +360,62 @@ def _clusters(starts: list[_Start], problem: _Problem, tol: float) -> list[VoteC
     return [VoteCluster(runs[r].x, runs[r].objective, votes[r], r) for r in reps]
 
 
-def _probes(u_best: np.ndarray, axes: Sequence[int]) -> list[np.ndarray]:
-    """The best point with one parameter at its low, then its high bound (flatness check)."""
-    out = []
-    for i in axes:
-        for end in (0.0, 1.0):
-            p = u_best.copy()
-            p[i] = end
-            out.append(p)
-    return out
-
-
-def illposedness_of(result: ARSResult, tolerance: float, cluster_tol: float) -> IllPosedness:
-    """The ill-posedness check of a finished run with another objective tolerance."""
-    b = result.bounds
-    lo, span = b[:, 0], b[:, 1] - b[:, 0]
-    obj = np.array([r.objective for r in result.runs])
-    best = float(np.min(obj))
-    near = np.flatnonzero(obj <= best + tolerance)
-    u = (np.array([result.runs[i].x for i in near]) - lo) / span
-    flatness = u.max(axis=0) - u.min(axis=0)
-    best_u = (result.clusters[0].x - lo) / span
-    # The end probes: a parameter whose two bounds are both near-optimal is flat throughout.
-    near_u = {tuple(np.round(x, 12)) for x in u}
-    for i in range(best_u.size):
-        ends = []
-        for end in (0.0, 1.0):
-            p = best_u.copy()
-            p[i] = end
-            ends.append(tuple(np.round(p, 12)) in near_u)
-        if all(ends):
-            flatness[i] = 1.0
-    second = next(
-        (
-            c
-            for c in result.clusters[1:]
-            if c.objective <= best + tolerance
-            and np.linalg.norm((c.x - lo) / span - best_u) > cluster_tol
-        ),
-        None,
+def _begin(
+    problem: _Problem, options: ARSOptions
+) -> tuple[list[_Start], np.ndarray, tuple[int, ...]]:
+    """Central-composite batch, main effects, and the starts (adopted and merged)."""
+    d = problem.d
+    corners = [np.array(c, dtype=float) for c in itertools.product((0.0, 1.0), repeat=d)]
+    ccd = problem.run([*corners, np.full(d, 0.5)])
+    influence = _influence(d, ccd[: 1 << d])
+    major = tuple(
+        int(i) for i in np.flatnonzero(influence >= options.major_fraction * influence.max())
     )
-    flat = tuple(int(i) for i in np.flatnonzero(flatness > 0.2))
-    return IllPosedness(tolerance, second is None, flatness, flat, second, int(near.size))
+    major = major or tuple(range(d))
+    phase = 1 if len(major) < d else 2
+    origins = list(range(len(ccd))) if options.multistart else [len(ccd) - 1]
+    starts = [
+        _Start(problem.to_u(ccd[i].x), ccd[i].index, options.initial_half_width, phase)
+        for i in origins
+    ]
+    u0, obj0 = problem.unit_points(), problem.objectives()
+    for s in starts:
+        _adopt(s, problem, u0, obj0, options.initial_half_width)
+    _merge(starts)
+    return starts, influence, major
+
+
+def _search(
+    problem: _Problem,
+    starts: list[_Start],
+    major: tuple[int, ...],
+    options: ARSOptions,
+    seed: int,
+) -> None:
+    """Rounds of one proposal per active start, one FE batch per round; then the probes."""
+    d = problem.d
+    # Flatness probes for the minor parameters only: a major one moved the objective by at
+    # least major_fraction of the largest main effect, so it is not flat across its range.
+    minor = [i for i in range(d) if i not in major]
+    enough = problem.ev.budget >= (1 << d) + 1 + 4 * d
+    n_probes = 2 * len(minor) if options.flatness_probes and enough else 0
+    rnd = 0
+    while problem.ev.remaining > n_probes and any(s.active for s in starts):
+        surrogate = _surrogate(problem)
+        proposals: list[list[np.ndarray]] = []
+        for j, s in enumerate(starts):
+            if not s.active:
+                proposals.append([])
+                continue
+            axes = major if s.phase == 1 else tuple(range(d))
+            ga_seed = int(np.random.SeedSequence([seed, rnd, j]).generate_state(1)[0])
+            proposals.append(_propose(s, problem, surrogate, axes, options, ga_seed)[0])
+        flat = [p for props in proposals for p in props][: problem.ev.remaining - n_probes]
+        problem.run(flat)
+        _update(starts, proposals, problem, major, options)
+        rnd += 1
+    if n_probes:
+        problem.run(end_probes(problem.to_u(problem.ev.best.x), minor))
 
 
 def ars_minimize(
@@ -479,46 +461,8 @@ def ars_minimize(
             f"central-composite start); got {budget}"
         )
     problem = _Problem(b, BatchEvaluator(f, budget, executor, on_batch))
-    corners = [np.array(c, dtype=float) for c in itertools.product((0.0, 1.0), repeat=d)]
-    ccd = problem.run([*corners, np.full(d, 0.5)])
-    influence = _influence(d, ccd[: 1 << d])
-    major = tuple(
-        int(i) for i in np.flatnonzero(influence >= options.major_fraction * influence.max())
-    )
-    if not major:
-        major = tuple(range(d))
-    phase = 1 if len(major) < d else 2
-    origins = list(range(n_ccd)) if options.multistart else [n_ccd - 1]
-    starts = [
-        _Start(problem.to_u(ccd[i].x), ccd[i].index, options.initial_half_width, phase)
-        for i in origins
-    ]
-    u0, obj0 = problem.unit_points(), problem.objectives()
-    for s in starts:
-        _adopt(s, problem, u0, obj0, options.initial_half_width)
-    _merge(starts)
-    # Flatness probes for the minor parameters only: a major one moved the objective by at
-    # least major_fraction of the largest main effect, so it is not flat across its range.
-    minor = [i for i in range(d) if i not in major]
-    n_probes = 2 * len(minor) if options.flatness_probes and budget >= n_ccd + 4 * d else 0
-    rnd = 0
-    while problem.ev.remaining > n_probes and any(s.active for s in starts):
-        surrogate = _surrogate(problem)
-        proposals: list[list[np.ndarray]] = []
-        for j, s in enumerate(starts):
-            if not s.active:
-                proposals.append([])
-                continue
-            axes = major if s.phase == 1 else tuple(range(d))
-            ga_seed = int(np.random.SeedSequence([seed, rnd, j]).generate_state(1)[0])
-            pts, _ = _propose(s, j, problem, surrogate, axes, options, ga_seed)
-            proposals.append(pts)
-        flat = [p for props in proposals for p in props][: problem.ev.remaining - n_probes]
-        problem.run(flat)
-        _update(starts, proposals, problem, major, options)
-        rnd += 1
-    if n_probes:
-        problem.run(_probes(problem.to_u(problem.ev.best.x), minor))
+    starts, influence, major = _begin(problem, options)
+    _search(problem, starts, major, options, seed)
     clusters = _clusters(starts, problem, options.cluster_tol)
     obj = problem.objectives()
     if tolerance is None:
@@ -528,7 +472,7 @@ def ars_minimize(
         tolerance = 0.05 * float(spread) if spread > 0 else 1e-12
     best = problem.ev.best
     votes = sum(c.votes for c in clusters)
-    result = ARSResult(
+    return ARSResult(
         bounds=b,
         x=best.x,
         fun=best.objective,
@@ -540,8 +484,5 @@ def ars_minimize(
         clusters=tuple(clusters),
         n_starts=len(starts),
         majority=clusters[0].votes * 2 > votes,
-        illposed=IllPosedness(tolerance, True, np.zeros(d), (), None, 0),
-    )
-    return dataclasses.replace(
-        result, illposed=illposedness_of(result, tolerance, options.cluster_tol)
+        illposed=illposedness(problem.ev.runs, b, clusters, tolerance, options.cluster_tol),
     )

@@ -25,8 +25,9 @@ import numpy as np
 
 from api_schemas.thermal import SimulationSpecModel
 from thermal.errors import ThermalError
-from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize, illposedness_of
+from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize
 from thermal.femu.evaluator import Evaluation
+from thermal.femu.wellposed import illposedness
 from thermal.laminate import Laminate
 from thermal.quadrupole import front_face_rise
 from thermal.simulate import SimulationSpec
@@ -190,4 +191,5 @@ def fit_material(
     )
     # Near-optimal = within 10 % of the best misfit (roughly the noise floor's own spread).
     tol = 0.1 * result.fun
-    return dataclasses.replace(result, illposed=illposedness_of(result, tol, options.cluster_tol))
+    checked = illposedness(result.runs, result.bounds, result.clusters, tol, options.cluster_tol)
+    return dataclasses.replace(result, illposed=checked)
