@@ -48,8 +48,8 @@ class FemuSpecModel(SimulationSpecModel):
     )
     target_thickness_m: float | list[float] | None = Field(
         default=None,
-        description="Design: expected wall thickness in m (paint included); a list shares one "
-        "design among several measurement points (RMS of their errors).",
+        description="Design: expected wall thickness in m (paint included), one measurement "
+        "point per SPEC; a list shares one design among several points (RMS of their errors).",
     )
     measured: str | None = Field(
         default=None,
