@@ -136,6 +136,7 @@ def _histories(
     f = _scalar(fn)
     out: dict[str, list[list[float]]] = {m: [] for m in ("ars", "ga", "de", "cma", "tpe")}
     for seed in SEEDS:
+        print(f"  seed {seed}", file=sys.stderr, flush=True)
         ars = ars_minimize(fn, bounds, ARS_BUDGET, seed)  # type: ignore[arg-type]
         out["ars"].append([r.objective for r in ars.runs])
         ev = BatchEvaluator(f, CAPS["ga"])
