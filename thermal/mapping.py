@@ -22,6 +22,8 @@ __all__ = ["CameraView", "MeshMap", "cast_pixels", "map_to_mesh"]
 
 # eps(theta_rad) -> emissivity, elementwise on an ndarray.
 EmissivityFn = Callable[[np.ndarray], np.ndarray]
+# (n, 2) pixel coordinates -> (n, 3) optical-frame ray directions (distortion removed).
+PixelRaysFn = Callable[[np.ndarray], np.ndarray]
 
 
 def _cosine_emissivity(theta_rad: np.ndarray) -> np.ndarray:
@@ -40,12 +42,16 @@ class CameraView:
     values : ndarray, shape (h, w) — e.g. thickness in m; NaN pixels are skipped
     emissivity : None, ndarray (h, w) per pixel, ndarray (F,) per face, or callable eps(theta)
         None uses cos(theta) of the incidence angle.
+    pixel_rays : None or callable (n, 2) pixel (u, v) -> (n, 3) ray directions in the optical
+        frame, lens distortion removed (e.g. ``planning.camera.Camera.pixel_rays``); None is
+        the distortion-free pinhole ``inv(intrinsics) @ (u, v, 1)``.
     """
 
     intrinsics: np.ndarray
     world_from_camera: np.ndarray
     values: np.ndarray
     emissivity: np.ndarray | EmissivityFn | None = None
+    pixel_rays: PixelRaysFn | None = None
 
 
 @dataclass(frozen=True)
@@ -98,9 +104,15 @@ def _check_view(view: CameraView, index: int) -> None:
 
 
 def cast_pixels(
-    intersector: Any, intrinsics: np.ndarray, world_from_camera: np.ndarray, shape: tuple[int, int]
+    intersector: Any,
+    intrinsics: np.ndarray,
+    world_from_camera: np.ndarray,
+    shape: tuple[int, int],
+    pixel_rays: PixelRaysFn | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """First face hit by each pixel's ray and the ray directions.
+
+    ``pixel_rays`` (see ``CameraView``) replaces the pinhole inverse of ``intrinsics``.
 
     Returns
     -------
@@ -109,7 +121,10 @@ def cast_pixels(
     h, w = shape
     v, u = np.mgrid[0:h, 0:w]
     pix = np.stack([u.ravel(), v.ravel(), np.ones(h * w)], axis=1).astype(np.float64)
-    rays_cam = pix @ np.linalg.inv(intrinsics).T
+    if pixel_rays is None:
+        rays_cam = pix @ np.linalg.inv(intrinsics).T
+    else:
+        rays_cam = np.asarray(pixel_rays(pix[:, :2]), dtype=np.float64)
     dirs = rays_cam @ world_from_camera[:3, :3].T
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     origins = np.broadcast_to(world_from_camera[:3, 3], dirs.shape)
@@ -137,6 +152,7 @@ def _view_faces(
         np.asarray(view.intrinsics, float),
         np.asarray(view.world_from_camera, float),
         values.shape,
+        view.pixel_rays,
     )
     flat = values.ravel()
     hit = (faces >= 0) & np.isfinite(flat)

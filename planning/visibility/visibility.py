@@ -146,7 +146,9 @@ def compute_visibility(
     cos_max = float(np.cos(options.max_incidence_rad))
     clusters = PointClusters.build(pts, nrm)
     lamp_test = lamp is not None and options.min_relative_irradiance > 0
-    if options.use_compiled and not lamp_test:
+    # The compiled kernel tests the symmetric pinhole frustum: a distorted or off-centre lens
+    # takes the NumPy path, whose ``camera.in_view`` projects through the distortion.
+    if options.use_compiled and not lamp_test and camera.is_ideal:
         return _compiled(pts, nrm, poses, camera, model, options, scene, clusters, cos_max, t0)
     return _numpy_path(pts, nrm, poses, camera, model, lamp, options, scene, clusters, cos_max, t0)
 
