@@ -12,6 +12,7 @@ __all__ = [
     "JointLimitsModel",
     "RobotDescriptionModel",
     "ToolBoxModel",
+    "ToolCalibrationModel",
     "ToolConfigModel",
 ]
 
@@ -40,6 +41,18 @@ class ToolBoxModel(Frozen):
     size_m: Vec3 = Field(description="Full box size (x, y, z), m.")
 
 
+class ToolCalibrationModel(Frozen):
+    """Where a calibrated ``flange_from_tcp`` came from, and how well it fits (hand-eye)."""
+
+    method: str = Field(description="Hand-eye solver that produced the mount, e.g. 'park'.")
+    n_pairs: int = Field(ge=0, description="Robot/target pose pairs used.")
+    rotation_rms_rad: float = Field(ge=0, description="RMS rotation residual, rad.")
+    translation_rms_m: float = Field(ge=0, description="RMS translation residual, m.")
+    intrinsics_rms_px: float | None = Field(
+        default=None, ge=0, description="Reprojection RMS of the camera's intrinsics, px."
+    )
+
+
 class ToolConfigModel(Frozen):
     """The thermography end effector (IR camera + halogen lamp bracket)."""
 
@@ -50,6 +63,10 @@ class ToolConfigModel(Frozen):
         description="Lamp frame (z = emission axis) in the flange frame."
     )
     boxes: list[ToolBoxModel] = Field(description="Collision boxes of camera, lamp and bracket.")
+    calibration: ToolCalibrationModel | None = Field(
+        default=None,
+        description="Set when flange_from_tcp was calibrated (hand-eye); absent = as designed.",
+    )
 
 
 class RobotDescriptionModel(Frozen):

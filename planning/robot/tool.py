@@ -11,7 +11,7 @@ from planning.errors import RobotError
 from planning.robot.poses import pose_from_schema, pose_to_schema
 
 if TYPE_CHECKING:
-    from api_schemas.robot import ToolConfigModel
+    from api_schemas.robot import ToolCalibrationModel, ToolConfigModel
 
 __all__ = ["ThermographyTool", "ToolBox", "camera_mount", "lamp_mount"]
 
@@ -102,11 +102,14 @@ class ThermographyTool:
         Lamp frame (z = emission axis) in the flange frame.
     boxes : tuple of ToolBox
         Collision boxes (adapter, camera, bracket, lamp) in the flange frame.
+    calibration : ToolCalibrationModel or None
+        Provenance and residuals of a hand-eye calibrated ``flange_from_tcp``; None = as designed.
     """
 
     flange_from_tcp: np.ndarray = field(default_factory=camera_mount)
     flange_from_lamp: np.ndarray = field(default_factory=lamp_mount)
     boxes: tuple[ToolBox, ...] = field(default_factory=_default_boxes)
+    calibration: ToolCalibrationModel | None = None
 
     def __post_init__(self) -> None:
         for name in ("flange_from_tcp", "flange_from_lamp"):
@@ -128,6 +131,17 @@ class ThermographyTool:
         T[:3, 3] = -R.T @ self.flange_from_tcp[:3, 3]
         return T
 
+    def with_calibrated_camera(
+        self, flange_from_camera: np.ndarray, calibration: ToolCalibrationModel
+    ) -> ThermographyTool:
+        """This tool with the camera mount replaced by a hand-eye result (lamp, boxes kept)."""
+        return ThermographyTool(
+            flange_from_tcp=np.asarray(flange_from_camera, dtype=np.float64),
+            flange_from_lamp=self.flange_from_lamp,
+            boxes=self.boxes,
+            calibration=calibration,
+        )
+
     def to_schema(self) -> ToolConfigModel:
         from api_schemas.robot import ToolBoxModel, ToolConfigModel
 
@@ -142,6 +156,7 @@ class ThermographyTool:
                 )
                 for b in self.boxes
             ],
+            calibration=self.calibration,
         )
 
     @classmethod
@@ -154,4 +169,5 @@ class ThermographyTool:
                 ToolBox(b.name, pose_from_schema(b.flange_from_box), np.array(b.size_m))
                 for b in model.boxes
             ),
+            calibration=getattr(model, "calibration", None),
         )
