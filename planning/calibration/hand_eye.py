@@ -141,8 +141,9 @@ def _to_pose(v: np.ndarray) -> np.ndarray:
 
 def _refine(
     wf: np.ndarray, ct: np.ndarray, X0: np.ndarray, Y0: np.ndarray, length_scale_m: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Joint least squares over the mount X and the target pose Y of ``Y^-1 W_k X C_k = I``."""
+) -> np.ndarray:
+    """Mount X of the joint least squares over X and the target pose Y of
+    ``Y^-1 W_k X C_k = I`` (the target pose is re-derived from X by the caller)."""
     Yi0 = np.linalg.inv(Y0)
 
     def pack(T: np.ndarray) -> np.ndarray:
@@ -155,8 +156,7 @@ def _refine(
         return np.concatenate([rot, E[:, :3, 3]], axis=1).ravel()
 
     sol = least_squares(fun, np.concatenate([pack(X0), pack(Yi0)]), method="lm", xtol=1e-14)
-    X = _to_pose(sol.x[:6])
-    return X, np.linalg.inv(_to_pose(sol.x[6:]))
+    return _to_pose(sol.x[:6])
 
 
 def _check_motion(wf: np.ndarray) -> None:
@@ -216,7 +216,7 @@ def calibrate_hand_eye(
         raise CalibrationError(f"no hand-eye solver of {options.methods} found a solution")
     score, method, X, wt = best
     if options.refine:
-        Xr, Yr = _refine(wf, ct, X, wt, ls)
+        Xr = _refine(wf, ct, X, wt, ls)
         model, wtr = _score(f"{method}+refined", wf, ct, Xr, ls)
         solvers.append(model)
         if model.score_m < score:

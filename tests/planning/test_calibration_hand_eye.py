@@ -72,7 +72,7 @@ def test_residuals_are_an_independent_recomputation(robot, mount) -> None:
     centre = np.mean([T[:3, 3] for T in per_pair], axis=0)
     rms = np.sqrt(np.mean([np.sum((T[:3, 3] - centre) ** 2) for T in per_pair]))
     assert res.translation_rms_m == pytest.approx(rms, rel=1e-9)
-    _, rot, tr = hand_eye_residuals(d.world_from_flange, d.camera_from_target, X)
+    _, rot, _ = hand_eye_residuals(d.world_from_flange, d.camera_from_target, X)
     assert np.sqrt(np.mean(rot**2)) == pytest.approx(res.rotation_rms_rad, rel=1e-9)
 
 
@@ -106,7 +106,7 @@ def test_degenerate_motion_and_bad_input_are_refused(robot, mount) -> None:
     same = np.repeat(d.world_from_flange[:1], 4, axis=0)
     with pytest.raises(CalibrationError, match="rotate the flange"):
         calibrate_hand_eye(same, d.camera_from_target)
-    with pytest.raises(CalibrationError, match="same|one each"):
+    with pytest.raises(CalibrationError, match=r"same|one each"):
         calibrate_hand_eye(d.world_from_flange, d.camera_from_target[:3])
     bad = d.camera_from_target.copy()
     bad[1, :3, :3] *= 2.0
