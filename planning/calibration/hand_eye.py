@@ -204,14 +204,14 @@ def calibrate_hand_eye(
     ls = options.length_scale_m
     solvers: list[HandEyeSolverModel] = []
     best: tuple[float, str, np.ndarray, np.ndarray] | None = None
-    for method in options.methods:
-        X = _closed_form(method, wf, ct)
+    for name in options.methods:
+        X = _closed_form(name, wf, ct)
         if X is None:
             continue
-        model, wt = _score(method, wf, ct, X, ls)
+        model, wt = _score(name, wf, ct, X, ls)
         solvers.append(model)
         if best is None or model.score_m < best[0]:
-            best = (model.score_m, method, X, wt)
+            best = (model.score_m, name, X, wt)
     if best is None:
         raise CalibrationError(f"no hand-eye solver of {options.methods} found a solution")
     score, method, X, wt = best
