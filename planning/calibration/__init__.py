@@ -7,27 +7,41 @@
   pairs (OpenCV's Tsai, Park, Horaud, Andreff, Daniilidis compared, the best by residual, then
   refined), and the target's pose in the world.
 - :func:`pattern_points`, :func:`render_target(s)` — target geometry and synthetic images.
-- :func:`mapping_sensitivity` — how a mount or part-pose error moves mapped pixels and the
-  per-face thickness (``planning.calibration.sensitivity``).
+- :func:`mapping_sensitivity` — how a mount or part-pose error moves mapped pixels on the
+  mesh; :func:`face_mapping_uncertainty` / :func:`face_value_uncertainty` — per-face
+  first-order bounds of the position and of a mapped value (thickness) for the analysis.
 
 Errors raise :class:`CalibrationError` (a ``PlanningError``).
 """
 
 from planning.calibration.errors import CalibrationError
+from planning.calibration.hand_eye import calibrate_hand_eye, hand_eye_residuals
 from planning.calibration.intrinsics import (
     calibrate_camera,
     calibrate_from_points,
     camera_from_intrinsics,
     detect_pattern,
 )
+from planning.calibration.sensitivity import (
+    MappingSensitivity,
+    face_mapping_uncertainty,
+    face_value_uncertainty,
+    mapping_sensitivity,
+)
 from planning.calibration.target import pattern_points, render_target, render_targets
 
 __all__ = [
     "CalibrationError",
+    "MappingSensitivity",
     "calibrate_camera",
     "calibrate_from_points",
+    "calibrate_hand_eye",
     "camera_from_intrinsics",
     "detect_pattern",
+    "face_mapping_uncertainty",
+    "face_value_uncertainty",
+    "hand_eye_residuals",
+    "mapping_sensitivity",
     "pattern_points",
     "render_target",
     "render_targets",
