@@ -8,7 +8,7 @@ from pydantic import Field
 
 from api_schemas.common import Frozen
 from api_schemas.coverage import CameraModel
-from api_schemas.robot import CellSpecModel
+from api_schemas.robot import CellSpecModel, PartRegistrationModel, ToolConfigModel
 
 __all__ = [
     "ArtifactList",
@@ -59,6 +59,15 @@ class CellCreate(Frozen):
         default=None,
         description="The cell's thermal camera; used by coverage and inspection jobs whose "
         "options do not set `camera` themselves (default: the paper's 640x512, 12 mm).",
+    )
+    tool: ToolConfigModel | None = Field(
+        default=None,
+        description="The end effector with a calibrated camera mount (a calibration job's "
+        "`result.tool`); default: the tool as designed.",
+    )
+    part_registration: PartRegistrationModel | None = Field(
+        default=None,
+        description="Fit of the scan that measured `layout.part_pose` (registration job).",
     )
 
 

@@ -10,6 +10,7 @@ __all__ = [
     "BoxModel",
     "CellSpecModel",
     "JointLimitsModel",
+    "PartRegistrationModel",
     "RobotDescriptionModel",
     "ToolBoxModel",
     "ToolCalibrationModel",
@@ -51,6 +52,15 @@ class ToolCalibrationModel(Frozen):
     intrinsics_rms_px: float | None = Field(
         default=None, ge=0, description="Reprojection RMS of the camera's intrinsics, px."
     )
+
+
+class PartRegistrationModel(Frozen):
+    """How a cell's ``layout.part_pose`` was measured (a depth-scan registration)."""
+
+    fitness: float = Field(ge=0, le=1, description="Fraction of scan points on the part.")
+    rmse_m: float = Field(ge=0, description="RMS point-to-surface distance of the inliers, m.")
+    n_scan_points: int = Field(ge=0)
+    job_id: str | None = Field(default=None, description="The registration job, if any.")
 
 
 class ToolConfigModel(Frozen):
