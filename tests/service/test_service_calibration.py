@@ -89,3 +89,34 @@ def test_registration_job_finds_the_part_and_refuses_another(client: Any, run_jo
     )
     assert job["state"] == "failed"
     assert "does not match the part" in str(job["error"])
+
+
+def test_intrinsics_job_from_observed_points(client: Any, run_jobs: Any) -> None:
+    from api_schemas.kinds.calibration import CalibrationPatternModel
+    from planning.calibration import pattern_points
+    from planning.camera import Camera
+
+    cam = Camera(distortion=(-0.2, 0.05, 0.0, 0.0, 0.0), principal_point_px=(322.0, 250.0))
+    pat = CalibrationPatternModel()
+    obj = pattern_points(pat)
+    rng = np.random.default_rng(0)
+    views = []
+    for _ in range(8):
+        R = Rotation.from_euler("xyz", rng.uniform(-30, 30, 3), degrees=True).as_matrix()
+        t = np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.08, 0.08), 0.5]) - R @ obj.mean(0)
+        uv = cam.project(obj @ R.T + t) - 0.5 + rng.normal(0, 0.05, (len(obj), 2))
+        views.append(uv.tolist())
+    job = _submit(
+        client,
+        run_jobs,
+        {
+            "kind": "calibration",
+            "observations": {"width_px": 640, "height_px": 512, "image_points_px": views},
+        },
+    )
+    assert job["state"] == "succeeded", job["error"]
+    k = job["result"]["intrinsics"]
+    assert k["fx_px"] == pytest.approx(cam.focal_px, rel=2e-3)
+    assert k["cx_px"] + 0.5 == pytest.approx(322.0, abs=1.0)
+    assert k["rms_px"] == pytest.approx(0.05 * np.sqrt(2), rel=0.3)
+    assert job["result"]["hand_eye"] is None and job["result"]["tool"] is None
