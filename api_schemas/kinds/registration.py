@@ -33,6 +33,12 @@ class RegistrationOptionsModel(Frozen):
         description="Rotations of the guess about the world z axis through the part centre, "
         "evenly over 360 deg (a part can be put on the fixture turned); 1 = the guess only.",
     )
+    refine_hypotheses: int = Field(
+        default=4,
+        ge=1,
+        le=144,
+        description="Hypotheses (best by trimmed mean distance) that get a coarse ICP.",
+    )
     coarse_points: int = Field(
         default=1500,
         ge=100,

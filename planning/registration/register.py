@@ -2,8 +2,9 @@
 
 Global initialisation samples the fixture's plausible poses: the guess (the cell's placement)
 turned about the world z axis through the part centre in ``yaw_hypotheses`` even steps, each
-once as given and once shifted so that the model's centre falls on the scan's. Each
-hypothesis runs a short coarse ICP on a seeded subsample of the scan and is ranked by its
+once as given and once shifted so that the model's centre falls on the scan's. All hypotheses are
+pre-ranked by the trimmed mean distance of a seeded subsample of the scan to the model; the
+``refine_hypotheses`` best run a short coarse ICP on that subsample and are ranked by their
 fitness (fraction of points within ``inlier_distance_m``); the best one is refined by the
 full point-to-plane ICP. A result with too low a fitness or too high an RMSE raises
 ``ScanMismatchError``: the scan does not show this part (or not where it can be).
@@ -113,12 +114,23 @@ def register_scan(
     model = SurfaceModel.from_mesh(mesh, options.model_spacing_m, seed=options.seed)
     coarse = _subsample(scan, options.coarse_points, rng)
     min_bound = max(options.inlier_distance_m / 3.0, model.spacing_m)
+    # Pre-rank every hypothesis by the trimmed mean distance of the coarse points (robust to
+    # outliers and cropping), then run the coarse ICP only on the most promising ones.
+    hyps = _hypotheses(initial, model, scan, options.yaw_hypotheses)
+    pre = []
+    for H in hyps:
+        Hi = _inverse(H)
+        # bounded: far points cost the tree most and only need to count as "far"
+        bound = options.max_correspondence_m
+        d, _ = model.tree.query(coarse @ Hi[:3, :3].T + Hi[:3, 3], distance_upper_bound=bound)
+        d = np.minimum(d, bound)
+        pre.append(float(np.mean(np.sort(d)[: max(1, int(0.7 * len(d)))])))
     ranked = []
-    for H in _hypotheses(initial, model, scan, options.yaw_hypotheses):
+    for k in np.argsort(pre, kind="stable")[: options.refine_hypotheses]:
         res = icp_point_to_plane(
             coarse,
             model,
-            _inverse(H),
+            _inverse(hyps[k]),
             max_iterations=15,
             max_correspondence_m=options.max_correspondence_m,
             min_bound_m=min_bound,
@@ -154,7 +166,7 @@ def register_scan(
         n_scan_points=len(scan),
         n_inliers=n_in,
         iterations=best.iterations,
-        hypotheses=len(ranked),
+        hypotheses=len(hyps),
         correction_m=float(np.linalg.norm(world_from_part[:3, 3] - initial[:3, 3])),
         correction_rad=float(Rotation.from_matrix(delta[:3, :3]).magnitude()),
         seconds=time.perf_counter() - t0,
