@@ -84,6 +84,7 @@ class TargetObservationsModel(Frozen):
     height_px: int = Field(ge=1, description="Image height, px.")
     image_points_px: list[list[tuple[float, float]]] = Field(
         min_length=1,
+        max_length=500,
         description="Per view, the pattern's points (u, v) in px in OpenCV's detection order.",
     )
 
