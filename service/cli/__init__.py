@@ -25,6 +25,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "service.cli.coverage",
     "service.cli.simulate",
     "service.cli.femu",
+    "service.cli.calibrate",
+    "service.cli.register",
 )
 
 
