@@ -18,7 +18,7 @@ from planning.cell import Cell, CellSpec, build_cell
 from planning.coverage import CoverageResult
 from planning.motion import MotionPlan
 from planning.parts import Part, demo_part, load_part
-from planning.robot import Robot, load_robot
+from planning.robot import Robot, ThermographyTool, load_robot
 from service.errors import JobInputError
 from service.jobs.context import JobContext
 from service.store import JobRecord
@@ -70,7 +70,13 @@ def load_cell(cell_id: str | None, part: Part, ctx: JobContext) -> Cell:
     if cell_id is None:
         return build_cell(robot(), part)
     cell = _stored_cell(cell_id, ctx)
-    return build_cell(robot(cell.robot), part, spec=CellSpec.from_schema(cell.layout))
+    # a calibrated tool (the calibration job's result) replaces the tool as designed
+    rob = (
+        robot(cell.robot)
+        if cell.tool is None
+        else load_robot(cell.robot, tool=ThermographyTool.from_schema(cell.tool))
+    )
+    return build_cell(rob, part, spec=CellSpec.from_schema(cell.layout))
 
 
 def load_part_and_cell(ref: PartRef, cell_id: str | None, ctx: JobContext) -> tuple[Part, Cell]:
