@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck pytest bench openapi clean venv system-deps
+.PHONY: demo test lint typecheck pytest bench openapi clean venv system-deps viewer
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -12,9 +12,22 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev,postgres,dask]"
 	touch $(STAMP)
 
-venv: $(STAMP)
+# The web viewer's script: three.js bundled by esbuild (both from npm, pinned by the lock file)
+# into the Python package, so the service needs no CDN at run time.
+VIEWER_BUNDLE := service/viewer/static/viewer.js
+VIEWER_DEPS   := viewer/node_modules/.package-lock.json
 
-demo: $(STAMP)
+$(VIEWER_DEPS): viewer/package.json viewer/package-lock.json
+	cd viewer && npm ci --no-audit --no-fund --loglevel=error
+
+$(VIEWER_BUNDLE): $(VIEWER_DEPS) viewer/build.mjs $(wildcard viewer/src/*.js)
+	cd viewer && node build.mjs
+
+viewer: $(VIEWER_BUNDLE)
+
+venv: $(STAMP) viewer
+
+demo: $(STAMP) viewer
 	$(VENV)/bin/thermoplan demo --out out/demo
 
 lint: $(STAMP)
@@ -31,8 +44,13 @@ system-deps:
 	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; } || \
 	  echo "no PostgreSQL server here: the PostgreSQL store tests will skip"
+	@# the web viewer's tests drive a real headless Chromium (Debian's package)
+	@command -v chromium >/dev/null || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } || \
+	  echo "no Chromium here: the web viewer's browser tests will skip"
 
-pytest: $(STAMP) system-deps
+pytest: $(STAMP) system-deps viewer
 	$(PY) -m pytest -n 2 --timeout=900
 
 test: lint typecheck pytest
@@ -44,4 +62,4 @@ openapi: $(STAMP)
 	$(PY) -m service.openapi_export openapi.json
 
 clean:
-	rm -rf $(VENV) out build *.egg-info .mypy_cache .ruff_cache .pytest_cache
+	rm -rf $(VENV) out build *.egg-info .mypy_cache .ruff_cache .pytest_cache viewer/node_modules $(VIEWER_BUNDLE)

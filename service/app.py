@@ -17,6 +17,7 @@ from service.problems import install_problem_handlers
 from service.routers import artifacts, cells, jobs, parts, system, thermograms
 from service.settings import Settings
 from service.store import JobStore, open_store
+from service.viewer import router as viewer_router
 
 __all__ = ["create_app"]
 
@@ -75,6 +76,7 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
         cells.router,
         thermograms.router,
         system.router,
+        viewer_router,
     ):
         app.include_router(router)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 import numpy as np
@@ -25,7 +25,11 @@ from trimesh.path.entities import Line
 from planning.camera import Camera
 from planning.errors import PlanningError
 
+if TYPE_CHECKING:
+    from planning.pipeline import InspectionPlan
+
 __all__ = [
+    "EMISSIVITY_SCALE",
     "NAN_GREY_SRGB",
     "ColourScale",
     "GlbExportError",
@@ -33,7 +37,10 @@ __all__ = [
     "frustum_segments",
     "linear_to_srgb",
     "part_glb",
+    "plan_camera_path",
+    "plan_glb",
     "srgb_to_linear",
+    "thickness_scale",
 ]
 
 # Unseen / undefined faces: a mid grey that no perceptual colour map in matplotlib produces
@@ -236,3 +243,58 @@ def part_glb(
             legend["view_direction"] = (axis / np.linalg.norm(axis)).tolist()
     scene.metadata["thermoplan"] = legend
     return bytes(scene.export(file_type="glb"))
+
+
+# Directional emissivity of CFRP spans ~0.2 (grazing) .. ~0.92 (normal): a fixed 0 .. 1 range
+# keeps the colours of two plans comparable.
+EMISSIVITY_SCALE = ColourScale("best directional emissivity", cmap="viridis", vmin=0.0, vmax=1.0)
+
+
+def thickness_scale(thickness_m: np.ndarray) -> ColourScale:
+    """Wall thickness in m over its finite range, shown in mm (cividis: readable by all)."""
+    return ColourScale.fit(
+        thickness_m, "wall thickness", cmap="cividis", unit="mm", display_scale=1e3
+    )
+
+
+def plan_camera_path(plan: InspectionPlan, dt_s: float = 0.1) -> np.ndarray:
+    """(N, 3) m: the camera centre (TCP) along the planned trajectory, sampled every ``dt_s``."""
+    _, q, _, _ = plan.motion.sample(dt_s)
+    return np.asarray(plan.cell.robot.tcp_many(np.asarray(q)))[:, :3, 3]
+
+
+def plan_glb(
+    plan: InspectionPlan,
+    quantity: str = "emissivity",
+    face_values: np.ndarray | None = None,
+    scale: ColourScale | None = None,
+) -> bytes:
+    """GLB of a planned inspection: the part in the world frame, coloured, with every selected
+    view's frustum and the camera path of the trajectory.
+
+    ``quantity`` ``"emissivity"`` colours by the coverage's best directional emissivity per
+    face (unseen faces grey); ``"thickness"`` by the part's nominal wall (or ``face_values``
+    in m, e.g. a measured map, NaN where unknown); any other quantity needs ``face_values``
+    and ``scale``.
+    """
+    part = plan.cell.part
+    if quantity == "emissivity" and face_values is None:
+        eps = np.asarray(plan.coverage.face_best_emissivity, dtype=np.float64)
+        face_values = np.where(eps > 0, eps, np.nan)
+        scale = scale or EMISSIVITY_SCALE
+    elif quantity == "thickness":
+        if face_values is None:
+            face_values = np.asarray(part.face_thickness_m, dtype=np.float64)
+        scale = scale or thickness_scale(face_values)
+    if face_values is None or scale is None:
+        raise GlbExportError(
+            f"plan_glb: quantity {quantity!r} needs face_values and scale "
+            "(built in: 'emissivity', 'thickness')"
+        )
+    poses = [
+        plan.motion.refined_poses.get(i, vp.pose) for i, vp in enumerate(plan.coverage.viewpoints)
+    ]
+    path = plan_camera_path(plan) if plan.motion.cycle_time_s > 0 else None
+    return part_glb(
+        plan.cell.world_mesh_of_part(), face_values, scale, viewpoints=poses, path_points=path
+    )

@@ -13,6 +13,7 @@ from service.jobs.registry import JobKind
 
 def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
     from planning.coverage import CoverageOptions
+    from planning.export.glb import plan_glb
     from planning.motion import MotionPlanOptions
     from planning.pipeline import plan_inspection
 
@@ -33,6 +34,7 @@ def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
     ctx.add_artifact(
         "part.glb", "model/gltf-binary", bytes(cell.world_mesh_of_part().export(file_type="glb"))
     )
+    ctx.add_artifact("part_emissivity.glb", "model/gltf-binary", plan_glb(plan, "emissivity"))
     return model
 
 

@@ -1,0 +1,295 @@
+"""The per-job web viewer in a real headless Chromium against a live uvicorn server.
+
+Jobs carry real artifacts from planning.export.glb; the screenshot of the 3-D canvas is
+checked to show the model in the colour map's own colours (nearest-colour distance to
+matplotlib's map) and the page's console to be free of errors and warnings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import matplotlib
+import numpy as np
+import pytest
+from PIL import Image
+
+from planning.export.glb import ColourScale, part_glb, thickness_scale
+from planning.parts import plate
+from service.auth import create_api_key
+from service.settings import Settings
+from service.store import ArtifactRecord, open_store
+from service.viewer import BUNDLE
+from tests.service.cdp_browser import Browser, chromium_binary
+
+BACKGROUND = np.array([0x20, 0x24, 0x2C])  # viewer/src/scene.js BACKGROUND
+# Chromium's own note on reading the frame back for a screenshot, not the page's doing.
+_DRIVER_NOTE = "GL Driver Message"
+
+pytestmark = pytest.mark.skipif(
+    chromium_binary() is None,
+    reason="no Chromium: install Debian's package `chromium` (make system-deps does)",
+)
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    if not BUNDLE.is_file():
+        pytest.fail(f"the viewer bundle {BUNDLE} is not built: run `make viewer`")
+    b = Browser(str(chromium_binary()))
+    yield b
+    b.close()
+
+
+def _page_problems(browser: Browser) -> list[str]:
+    return [p for p in browser.problems() if _DRIVER_NOTE not in p]
+
+
+def _open(browser: Browser, url: str, state: str = "ready", timeout_s: float = 60.0) -> None:
+    browser.events.clear()
+    browser.navigate(url)
+    got = browser.wait_for(
+        f"['{state}', 'error'].includes(document.body && document.body.dataset.state)"
+        " && document.body.dataset.state",
+        timeout_s,
+    )
+    status = browser.evaluate("document.getElementById('status').textContent")
+    assert got == state, f"viewer state {got}: {status}; {_page_problems(browser)}"
+
+
+def _canvas(browser: Browser, path: Path) -> np.ndarray:
+    rect = browser.evaluate(
+        "(() => { const r = document.getElementById('view').getBoundingClientRect();"
+        " return {x: r.x, y: r.y, width: r.width, height: r.height}; })()"
+    )
+    assert rect["width"] > 300 and rect["height"] > 300, rect
+    browser.screenshot(path, clip=rect)
+    return np.asarray(Image.open(io.BytesIO(path.read_bytes())).convert("RGB")).astype(int)
+
+
+def _cmap_hits(
+    pixels: np.ndarray, cmap: str, shaded: bool = False, tol: float = 14.0
+) -> np.ndarray:
+    """Colour-map position (0..1) of each foreground pixel within ``tol`` of the map's
+    colours, else -1. ``shaded`` admits the colours dimmed by lighting (a scale 0.4 .. 1)."""
+    lut = np.round(matplotlib.colormaps[cmap](np.linspace(0, 1, 256))[:, :3] * 255)
+    colours, inverse = np.unique(pixels.reshape(-1, 3), axis=0, return_inverse=True)
+    c = colours.astype(float)[:, None, :]
+    k = np.ones((len(colours), len(lut), 1))
+    if shaded:
+        dot = (c * lut[None]).sum(axis=2, keepdims=True)
+        k = np.clip(dot / (lut**2).sum(axis=1)[None, :, None], 0.4, 1.0)
+    d = np.linalg.norm(c - k * lut[None], axis=2)
+    best = d.argmin(axis=1)
+    pos = np.where(d[np.arange(len(colours)), best] <= tol, best / 255, -1.0)
+    fg = np.abs(colours - BACKGROUND).max(axis=1) > 12
+    return np.where(fg, pos, -1.0)[inverse.ravel()]
+
+
+def _foreground(pixels: np.ndarray) -> float:
+    return float((np.abs(pixels - BACKGROUND).max(axis=2) > 12).mean())
+
+
+@pytest.mark.slow
+def test_inspection_job_in_the_viewer(
+    live_stack: Callable[..., Any], wait: Callable[..., Any], browser: Browser, tmp_path: Path
+) -> None:
+    """Anonymous local mode: a real inspection job of a plate, run by a worker process,
+    coloured by best emissivity."""
+    body = {
+        "kind": "inspection",
+        "part": {"demo": "plate"},
+        "options": {
+            "coverage": {
+                "n_samples": 40,
+                "max_viewpoints": 4,
+                "improve": False,
+                "tilts_deg": [0.0],
+                "rolls_deg": [0.0],
+            },
+            "motion": {"sequencing_time_limit_s": 1.0, "refine_viewpoints": False},
+        },
+    }
+    stack = live_stack()
+    stack.start_server()
+    stack.start_worker("viewer-test")
+    r = httpx.post(f"{stack.base}/v1/jobs", json=body, timeout=10)
+    assert r.status_code == 202, r.text
+    job = wait(
+        lambda: (
+            (j := httpx.get(f"{stack.base}/v1/jobs/{r.json()['id']}", timeout=10).json())["done"]
+            and j
+        ),
+        240,
+        "the inspection job",
+    )
+    assert job["state"] == "succeeded", job["error"]
+    assert "part_emissivity.glb" in job["artifacts"]
+    _open(browser, f"{stack.base}/v1/jobs/{job['id']}/viewer")
+    assert _page_problems(browser) == []
+    # the emissivity model is shown first, the bare geometry is the other choice
+    buttons = browser.evaluate(
+        "[...document.querySelectorAll('#quantities button')].map(b => b.textContent)"
+    )
+    assert buttons == ["emissivity", "geometry"]
+    rows = dict(
+        browser.evaluate(
+            "[...document.querySelectorAll('#headline tr')]"
+            ".map(tr => [tr.cells[0] ? tr.children[0].textContent : '', tr.children[1].textContent])"
+        )
+    )
+    cov = job["result"]["coverage"]
+    assert rows["area coverage"] == f"{100 * cov['area_coverage']:.1f} %"
+    assert rows["views"] == str(len(cov["viewpoints"]))
+    assert rows["cycle time"] == f"{job['result']['motion']['cycle_time_s']:.1f} s"
+    px = _canvas(browser, tmp_path / "inspection.png")
+    assert _foreground(px) > 0.03
+    # shaded (the default): the colour map's hues, dimmed where the faces turn away
+    assert (_cmap_hits(px, "viridis", shaded=True) >= 0).mean() > 0.02
+    browser.evaluate("document.getElementById('shading').click()")
+    px = _canvas(browser, tmp_path / "inspection_flat.png")
+    hits = _cmap_hits(px, "viridis")
+    assert (hits >= 0).mean() > 0.02, "no pixel shows the colour map's exact colours"
+    # the plate's top is seen nearly head-on: its best emissivity is near the views' mean
+    eps = np.mean([v["mean_emissivity"] for v in cov["viewpoints"]])
+    assert abs(float(np.median(hits[hits >= 0])) - eps) < 0.05
+    assert _page_problems(browser) == []
+
+
+def _plate_job(data_dir: Path) -> str:
+    """A finished job in the store whose artifacts are real exports of a plate: emissivity
+    (a gradient along x, a strip unseen), thickness (2 .. 4 mm along y) and summary.json."""
+    part = plate(width_m=0.3, height_m=0.2, element_size_m=0.01)
+    mesh = part.mesh
+    c = mesh.triangles_center
+    eps = 0.3 + 0.6 * (c[:, 0] - c[:, 0].min()) / np.ptp(c[:, 0])
+    eps[c[:, 1] > 0.07] = np.nan
+    thick = 2e-3 + 2e-3 * (c[:, 1] - c[:, 1].min()) / np.ptp(c[:, 1])
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = (0.0, 0.0, 0.5)
+    poses = [T]
+    path = np.array([[-0.2, 0.0, 0.6], [0.0, 0.0, 0.5], [0.2, 0.0, 0.6]])
+    files = {
+        "part_emissivity.glb": part_glb(
+            mesh,
+            eps,
+            ColourScale("emissivity", cmap="viridis", vmin=0.0, vmax=1.0),
+            viewpoints=poses,
+            path_points=path,
+        ),
+        "part_thickness.glb": part_glb(
+            mesh, thick, thickness_scale(thick), viewpoints=poses, path_points=path
+        ),
+        "summary.json": json.dumps(
+            {"area_coverage": 0.5, "mean_emissivity": 0.6, "viewpoints": 1, "cycle_time_s": 12.5}
+        ).encode(),
+    }
+    store = open_store(Settings(data_dir=data_dir).resolved_database_url())
+    try:
+        store.create_job("viewerplate", "inspection", {"kind": "inspection"}, None)
+        claimed = store.claim("test", 30.0, 3)
+        assert claimed is not None
+        arts = []
+        for name, data in files.items():
+            rel = Path("artifacts") / "viewerplate" / name
+            (data_dir / rel).parent.mkdir(parents=True, exist_ok=True)
+            (data_dir / rel).write_bytes(data)
+            media = "model/gltf-binary" if name.endswith(".glb") else "application/json"
+            arts.append(
+                ArtifactRecord(name, media, len(data), hashlib.sha256(data).hexdigest(), str(rel))
+            )
+        store.finish(
+            "viewerplate", "test", claimed.attempt, "succeeded", result=None, artifacts=tuple(arts)
+        )
+    finally:
+        store.close()
+    return "viewerplate"
+
+
+def test_viewer_with_an_api_key_switches_quantities(
+    live_stack: Callable[..., Any], browser: Browser, tmp_path: Path
+) -> None:
+    stack = live_stack({"THERMOPLAN_ALLOW_ANONYMOUS": "false"})
+    job_id = _plate_job(stack.data_dir)
+    store = open_store(Settings(data_dir=stack.data_dir).resolved_database_url())
+    key, _ = create_api_key(store, "viewer test", ("read",))
+    store.close()
+    stack.start_server()
+    page = f"{stack.base}/v1/jobs/{job_id}/viewer"
+    # the key in the fragment: used, then taken out of the address bar
+    _open(browser, f"{page}#key={key}")
+    assert _page_problems(browser) == []
+    assert browser.evaluate("location.hash") == ""
+    assert browser.evaluate("document.getElementById('legend-title').textContent") == (
+        "emissivity (viridis)"
+    )
+    rows = dict(
+        browser.evaluate(
+            "[...document.querySelectorAll('#headline tr')]"
+            ".map(tr => [tr.children[0].textContent, tr.children[1].textContent])"
+        )
+    )
+    assert rows == {
+        "area coverage": "50.0 %",
+        "mean emissivity (seen area)": "0.600",
+        "views": "1",
+        "cycle time": "12.5 s",
+    }
+    px = _canvas(browser, tmp_path / "emissivity.png")
+    hits = _cmap_hits(px, "viridis")
+    seen = hits[hits >= 0]
+    assert (hits >= 0).mean() > 0.05
+    # the gradient 0.3 .. 0.9 shows across the plate, nothing outside it
+    assert np.quantile(seen, 0.02) > 0.25 and np.quantile(seen, 0.98) < 0.95
+    assert np.ptp(np.quantile(seen, [0.1, 0.9])) > 0.3
+    grey = (np.abs(px - 128).max(axis=2) <= 6).mean()
+    assert grey > 0.01, "the unseen strip must be grey"
+
+    browser.events.clear()
+    browser.evaluate(
+        "[...document.querySelectorAll('#quantities button')]"
+        ".find(b => b.textContent === 'thickness').click()"
+    )
+    browser.wait_for(
+        "document.getElementById('legend-title').textContent.startsWith('wall thickness')"
+        " && document.body.dataset.state === 'ready'",
+        30,
+    )
+    assert browser.evaluate("document.getElementById('legend-max').textContent") == "4.00 mm"
+    px = _canvas(browser, tmp_path / "thickness.png")
+    hits = _cmap_hits(px, "cividis")
+    seen = hits[hits >= 0]
+    assert (hits >= 0).mean() > 0.05
+    assert np.quantile(seen, 0.05) < 0.2 and np.quantile(seen, 0.95) > 0.8  # 2 .. 4 mm
+    assert _page_problems(browser) == []
+
+    # no key: the login prompt, then the page loads with the typed key
+    browser.evaluate("sessionStorage.clear()")
+    _open(browser, page, state="login")
+    browser.evaluate(
+        f"document.getElementById('login-key').value = {json.dumps(key)};"
+        " document.getElementById('login').requestSubmit()"
+    )
+    browser.wait_for("document.body.dataset.state === 'ready'", 30)
+    # the refused first requests are the only complaints
+    assert all("401" in p for p in _page_problems(browser)), _page_problems(browser)
+
+
+def test_viewer_page_and_assets_are_served_without_a_cdn(client: Any) -> None:
+    r = client.get("/v1/jobs/abc/viewer")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    csp = r.headers["content-security-policy"]
+    assert "script-src 'self'" in csp and "connect-src 'self'" in csp
+    assert 'data-job-id="abc"' in r.text and "http" not in r.text.split("<body", 1)[1]
+    js = client.get("/v1/viewer/assets/viewer.js")
+    assert js.status_code == 200 and js.headers["content-type"].startswith("text/javascript")
+    assert b"WebGLRenderer" in js.content or len(js.content) > 100_000
+    assert client.get("/v1/viewer/assets/other.js").status_code == 404
+    assert client.get("/v1/jobs/a:b/viewer").status_code == 404
