@@ -251,9 +251,10 @@ EMISSIVITY_SCALE = ColourScale("best directional emissivity", cmap="viridis", vm
 
 
 def thickness_scale(thickness_m: np.ndarray) -> ColourScale:
-    """Wall thickness in m over its finite range, shown in mm (cividis: readable by all)."""
+    """Wall thickness in m over its finite range, shown in mm (plasma: perceptually uniform,
+    and no grey in it to be mistaken for the no-value grey)."""
     return ColourScale.fit(
-        thickness_m, "wall thickness", cmap="cividis", unit="mm", display_scale=1e3
+        thickness_m, "wall thickness", cmap="plasma", unit="mm", display_scale=1e3
     )
 
 

@@ -48,6 +48,9 @@ def _summary(console: Console, result: object) -> None:
             f"{real}/{r['paper_computed_mm']:.2f}",
         )
     console.print(w)
+    report = next((f for f in result.files if f.name == "report.html"), None)
+    if report is not None:
+        console.print(f"Report: {report} (self-contained; GLBs and summary.json beside it)")
     console.print("Files:")
     for f in result.files:
         console.print(f"  {f}")
@@ -58,6 +61,9 @@ def register(app: typer.Typer) -> None:
     def demo(
         out: Path = typer.Option(Path("out/demo"), help="Folder for pictures and JSON."),
         seed: int = typer.Option(0, help="Seed of every random choice."),
+        quick: bool = typer.Option(
+            False, "--quick", help="Fast planning settings (seconds; for tests), lower coverage."
+        ),
     ) -> None:
         """Plan, simulate and evaluate the inspection of the demo frame on embedded defaults."""
         from service.demo import run_demo
@@ -77,5 +83,5 @@ def register(app: typer.Typer) -> None:
             def progress(stage: str, fraction: float, message: str) -> None:
                 bar.update(task, completed=fraction, description=stage[:28], message=message[:60])
 
-            result = run_demo(out, progress=progress, seed=seed)
+            result = run_demo(out, progress=progress, seed=seed, quick=quick)
         _summary(console, result)

@@ -21,9 +21,14 @@ from typing import Any
 
 import numpy as np
 
+from api_schemas.coverage import CoverageOptionsModel
+from api_schemas.motion import MotionOptionsModel
+from planning.coverage import CoverageOptions
+from planning.motion import MotionPlanOptions
 from planning.parts import bicycle_frame
 from planning.pipeline import InspectionPlan, plan_inspection
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
+from service.demo.report import write_report_folder
 from thermal.analysis import AnalysisOptions, analyse
 from thermal.boundary import Boundary
 from thermal.excitation import Excitation
@@ -31,7 +36,7 @@ from thermal.fe1d import solve_fe1d
 from thermal.laminate import paper_cfrp
 from thermal.thermogram import Thermogram
 
-__all__ = ["TABLE2_MM", "DemoResult", "run_demo", "simulate_tube_patch"]
+__all__ = ["TABLE2_MM", "DemoResult", "quick_plan_options", "run_demo", "simulate_tube_patch"]
 
 Progress = Callable[[str, float, str], None]
 
@@ -115,13 +120,32 @@ def _thickness_study(part: Any, seed: int) -> tuple[list[dict[str, Any]], dict[s
     return rows, curves
 
 
-def run_demo(out_dir: Path, progress: Progress | None = None, seed: int = 0) -> DemoResult:
-    """Plan and evaluate the virtual inspection of the demo frame; write results to ``out_dir``."""
+def quick_plan_options() -> tuple[CoverageOptions, MotionPlanOptions]:
+    """Planning settings of ``--quick`` (tests): few candidates, at most 12 views, no local
+    improvement or refinement; seconds instead of minutes, lower coverage."""
+    cov = CoverageOptionsModel(
+        n_samples=300, max_viewpoints=12, improve=False, tilts_deg=[0.0], rolls_deg=[0.0]
+    )
+    mot = MotionOptionsModel(sequencing_time_limit_s=1.0, refine_viewpoints=False)
+    return CoverageOptions.from_schema(cov), MotionPlanOptions.from_schema(mot)
+
+
+def run_demo(
+    out_dir: Path, progress: Progress | None = None, seed: int = 0, quick: bool = False
+) -> DemoResult:
+    """Plan and evaluate the virtual inspection of the demo frame; write results to ``out_dir``
+    (with ``quick``, the planning settings of ``quick_plan_options``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     report = progress or (lambda stage, fraction, message: None)
     report("part", 0.0, "building the procedural CFRP bicycle frame")
     part = bicycle_frame(seed=seed)
-    plan = plan_inspection(part, progress=lambda s, f, m: report(s, 0.02 + 0.83 * f, m))
+    cov_opts, mot_opts = quick_plan_options() if quick else (None, None)
+    plan = plan_inspection(
+        part,
+        coverage_options=cov_opts,
+        motion_options=mot_opts,
+        progress=lambda s, f, m: report(s, 0.02 + 0.83 * f, m),
+    )
     report("thermal", 0.86, "simulating and analysing the Table 2 tubes")
     rows, curves = _thickness_study(part, seed)
     report("figures", 0.95, "writing pictures and JSON")
@@ -138,5 +162,8 @@ def run_demo(out_dir: Path, progress: Progress | None = None, seed: int = 0) -> 
     csv = out_dir / "trajectory_12ms.csv"
     plan.motion.write_csv(csv, dt=0.012)
     files += [plan_json, thick_json, csv]
+    report("report", 0.97, "FE snapshot, report.html, GLBs, summary.json")
+    extra = {"trajectory": files[1].read_bytes(), "thermal": files[2].read_bytes()}
+    files += write_report_folder(out_dir, plan, rows, extra, __doc__ or "", quick=quick)
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
     return DemoResult(plan, tuple(rows), tuple(files))

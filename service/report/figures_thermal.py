@@ -97,7 +97,7 @@ def thickness_map_figure(
     lo = vmin_m * 1e3 if vmin_m is not None else float(finite.min()) if finite.size else 0.0
     hi = vmax_m * 1e3 if vmax_m is not None else float(finite.max()) if finite.size else 1.0
     norm = plt.Normalize(lo, hi if hi > lo else lo + 1e-3)
-    cmap = plt.get_cmap("cividis")
+    cmap = plt.get_cmap("plasma")  # no grey in it: grey stays "no value"
     colours = cmap(norm(np.nan_to_num(t_mm, nan=lo)))
     colours[~np.isfinite(t_mm)] = NAN_RGBA
     rim = None

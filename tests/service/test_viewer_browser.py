@@ -264,7 +264,7 @@ def test_viewer_with_an_api_key_switches_quantities(
     )
     assert browser.evaluate("document.getElementById('legend-max').textContent") == "4.00 mm"
     px = _canvas(browser, tmp_path / "thickness.png")
-    hits = _cmap_hits(px, "cividis")
+    hits = _cmap_hits(px, "plasma")
     seen = hits[hits >= 0]
     assert (hits >= 0).mean() > 0.05
     assert np.quantile(seen, 0.05) < 0.2 and np.quantile(seen, 0.95) > 0.8  # 2 .. 4 mm
