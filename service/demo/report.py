@@ -166,16 +166,19 @@ def _table2_block(table2: Sequence[Mapping[str, Any]]) -> TableBlock:
 
 
 def _report(s: Mapping[str, Any], pngs: Mapping[str, bytes], notes: str) -> Report:
+    def pct(v: float | None) -> str | None:
+        return None if v is None else f"{v:.1%}"
+
     overview = comparison_table(
         [
             ("mesh faces", PAPER["mesh_faces"], s["mesh_faces"]),
-            ("area coverage", PAPER["area_coverage"], s["area_coverage"]),
+            ("area coverage", pct(PAPER["area_coverage"]), pct(s["area_coverage"])),
             ("mean emissivity (seen area)", PAPER["mean_emissivity"], s["mean_emissivity"]),
             ("views", PAPER["viewpoints"], s["viewpoints"]),
             ("views, LP lower bound", None, s["viewpoints_lower_bound"]),
             ("cycle time (s)", PAPER["cycle_time_s"], s["cycle_time_s"]),
-            ("  of which motion (s)", None, s["motion_time_s"]),
-            ("  of which dwell (s)", None, s["dwell_time_s"]),
+            ("cycle: motion (s)", None, s["motion_time_s"]),
+            ("cycle: dwell at the views (s)", None, s["dwell_time_s"]),
         ],
         caption="The paper's figures beside ours",
     )

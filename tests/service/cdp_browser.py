@@ -167,6 +167,7 @@ class Browser:
         params: dict[str, Any] = {"format": "png"}
         if clip:
             params["clip"] = {**clip, "scale": 1}
+            params["captureBeyondViewport"] = True
         data = self.send("Page.captureScreenshot", params)["data"]
         path.write_bytes(base64.b64decode(data))
         return path
