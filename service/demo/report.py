@@ -66,7 +66,7 @@ PNG_FILES = {
     "thickness": "thickness_map.png",
 }
 SNAPSHOT_TUBE = "seat_tube"
-SNAPSHOT_RADIUS_M = 0.03  # a 60 mm patch: wider than the lamp's 1-sigma spot at the standoff
+SNAPSHOT_RADIUS_M = 0.025  # a 50 mm patch: the hot core of the lamp spot at the standoff
 
 
 def face_thickness_map(
@@ -86,8 +86,12 @@ def seat_tube_snapshot(plan: InspectionPlan, nominal_m: float, quick: bool) -> F
     part = plan.cell.part
     eps = np.asarray(plan.coverage.face_best_emissivity)
     on_tube = np.flatnonzero(part.face_labels == part.label_names.index(SNAPSHOT_TUBE))
-    centre_face = on_tube[int(np.argmax(eps[on_tube]))]
-    centre = part.mesh.triangles_center[centre_face]
+    # well seen and away from the tube's joints (where the extruded patch would fold): the
+    # face nearest the tube's middle among those seen at >= 95 % of its best emissivity
+    good = on_tube[eps[on_tube] >= 0.95 * eps[on_tube].max()]
+    middle = part.mesh.triangles_center[on_tube].mean(axis=0)
+    dist = np.linalg.norm(part.mesh.triangles_center[good] - middle, axis=1)
+    centre = part.mesh.triangles_center[good[int(np.argmin(dist))]]
     patch = patch_from_mesh(part.mesh, centre, SNAPSHOT_RADIUS_M)
     # the paper's pulse; 4 Hz output in the quick run, 10 Hz otherwise (the FE steps itself)
     times = np.arange(0.0, 25.0, 0.25 if quick else 0.1)
