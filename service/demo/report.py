@@ -35,7 +35,11 @@ from service.report.figures_plan import (
     pose_radiosity,
     pose_radiosity_figure,
 )
-from service.report.figures_thermal import fe_snapshot_figure, thickness_map_figure
+from service.report.figures_thermal import (
+    convergence_figure,
+    fe_snapshot_figure,
+    thickness_map_figure,
+)
 from thermal.boundary import Boundary
 from thermal.excitation import Excitation
 from thermal.fe3d import Fe3dResult, patch_from_mesh, solve_fe3d
@@ -64,6 +68,7 @@ PNG_FILES = {
     "fig8": "pose_radiosity.png",
     "fig9": "fe_snapshot.png",
     "thickness": "thickness_map.png",
+    "convergence": "convergence.png",
 }
 SNAPSHOT_TUBE = "seat_tube"
 SNAPSHOT_RADIUS_M = 0.025  # a 50 mm patch: the hot core of the lamp spot at the standoff
@@ -196,7 +201,8 @@ def _report(s: Mapping[str, Any], pngs: Mapping[str, bytes], notes: str) -> Repo
         "fig9": "Thermal FE snapshot (cf. Fig. 9): 3-D layered model of a seat-tube patch under "
         "the 5 s, 500 W pulse, front-face rise at the end of the pulse.",
         "thickness": "Wall thickness map (cf. Figs. 6 and 10): each Table 2 tube's recovered "
-        "wall on its seen faces; grey: not measured.",
+        "wall on its seen faces; grey: not measured; red: the outline of a found defect.",
+        "convergence": "Convergence of the optimiser: objective per call and the best so far.",
         "trajectory": "Joint angles and speeds at the 12 ms RSI cycle.",
         "thermal": "Simulated thermograms (tube centre pixel) and the recovered walls.",
     }
@@ -222,8 +228,17 @@ def write_report_folder(
     extra_pngs: Mapping[str, bytes],
     notes: str,
     quick: bool = False,
+    *,
+    defect_faces: np.ndarray | None = None,
+    convergence: Sequence[tuple[int, float]] | None = None,
+    extra_summary: Mapping[str, Any] | None = None,
 ) -> list[Path]:
-    """Write the figures (PNG), the GLBs, summary.json and report.html into ``out_dir``."""
+    """Write the figures (PNG), the GLBs, summary.json and report.html into ``out_dir``.
+
+    ``defect_faces`` (F,) bool outlines a found defect on the thickness map; ``convergence``
+    (call, objective) pairs of an optimiser (e.g. FEMU) add its convergence figure;
+    ``extra_summary`` is merged into summary.json (e.g. ``defect_found``).
+    """
     part, cov, cell = plan.cell.part, plan.coverage, plan.cell
     thick = face_thickness_map(part, cov.face_best_emissivity, rows)
     first = cov.viewpoints[plan.motion.order[0] if plan.motion.order else 0]
@@ -238,15 +253,21 @@ def write_report_folder(
             snap, 5.0, title=f"{SNAPSHOT_TUBE}, {snap_nominal * 1e3:.2f} mm wall"
         ),
         "thickness": thickness_map_figure(
-            cell.world_mesh_of_part(), thick, title="recovered wall thickness (model-based)"
+            cell.world_mesh_of_part(),
+            thick,
+            defect_faces,
+            title="recovered wall thickness (model-based)",
         ),
         **extra_pngs,
     }
+    if convergence:
+        pngs["convergence"] = convergence_figure(convergence, "objective")
     files = []
     # Fig. 7 is the demo's cell_emission_map.png already
     for key, name in PNG_FILES.items():
-        (out_dir / name).write_bytes(pngs[key])
-        files.append(out_dir / name)
+        if key in pngs:
+            (out_dir / name).write_bytes(pngs[key])
+            files.append(out_dir / name)
     nominal = np.asarray(part.face_thickness_m, dtype=float)
     scale = thickness_scale(np.concatenate([nominal, thick]))  # one scale: comparable colours
     glbs = {
@@ -257,7 +278,7 @@ def write_report_folder(
     for name, data in glbs.items():
         (out_dir / name).write_bytes(data)
         files.append(out_dir / name)
-    s = summary(plan, rows)
+    s = {**summary(plan, rows), **(extra_summary or {})}
     (out_dir / "summary.json").write_text(json.dumps(s, indent=2))
     files.append(out_dir / "summary.json")
     files.append(write_report(_report(s, pngs, notes), out_dir / "report.html"))

@@ -14,15 +14,19 @@ import pytest
 import trimesh
 from PIL import Image
 
-from service.demo import TABLE2_MM, run_demo
-from service.demo.report import PNG_FILES
+from service.demo import TABLE2_MM, DemoResult, run_demo
+from service.demo.report import PNG_FILES, write_report_folder
 
 
 @pytest.fixture(scope="module")
-def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, DemoResult]:
     out = tmp_path_factory.mktemp("demo")
-    run_demo(out, quick=True)
-    return out
+    return out, run_demo(out, quick=True)
+
+
+@pytest.fixture(scope="module")
+def quick_demo(quick_run: tuple[Path, DemoResult]) -> Path:
+    return quick_run[0]
 
 
 @pytest.mark.slow
@@ -34,7 +38,8 @@ def test_report_images_exist_and_are_not_blank(quick_demo: Path) -> None:
         px = np.asarray(Image.open(io.BytesIO(base64.b64decode(data))).convert("L"), dtype=float)
         assert px.shape[0] > 300 and px.std() > 10.0
     assert re.findall(r'src="(?!data:)', doc) == [] and "<link" not in doc and "<script" not in doc
-    for name in (*PNG_FILES.values(), "cell_emission_map.png", "thickness.png"):
+    names = [n for k, n in PNG_FILES.items() if k != "convergence"]  # no optimiser yet
+    for name in (*names, "cell_emission_map.png", "thickness.png"):
         assert (quick_demo / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -79,3 +84,38 @@ def test_glbs_carry_emissivity_and_thickness_colours(quick_demo: Path) -> None:
     computed = [t["computed_mm"] for t in s["table2"]]
     assert legend["vmin"] <= min(computed) and max(computed) <= legend["vmax"]
     assert 0 < legend["faces_with_value"] < legend["faces"]  # only the Table 2 tubes measured
+
+
+@pytest.mark.slow
+def test_defect_outline_convergence_and_extra_figures(
+    quick_run: tuple[Path, DemoResult], tmp_path: Path
+) -> None:
+    """What the integrator adds (a found defect, FEMU's history) lands in the report."""
+    _, result = quick_run
+    part = result.plan.cell.part
+    tube = part.face_labels == part.label_names.index("down_tube")
+    c = part.mesh.triangles_center
+    on = np.flatnonzero(tube)
+    centre = c[on[np.argmin(np.linalg.norm(c[on] - c[on].mean(axis=0), axis=1))]]
+    defect = tube & (np.linalg.norm(c - centre, axis=1) < 0.03)
+    assert defect.sum() > 20
+    history = [(k, 1.0 / k) for k in range(1, 20)]
+    files = write_report_folder(
+        tmp_path,
+        result.plan,
+        result.thickness_rows,
+        {},
+        "notes",
+        quick=True,
+        defect_faces=defect,
+        convergence=history,
+        extra_summary={"defect_found": True},
+    )
+    assert tmp_path / "convergence.png" in files
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["defect_found"] is True and "area_coverage" in s
+    doc = (tmp_path / "report.html").read_text()
+    assert len(re.findall(r'<img src="data:image/png;base64,', doc)) == 6
+    px = np.asarray(Image.open(tmp_path / "thickness_map.png").convert("RGB"), dtype=int)
+    red = (px[..., 0] > 200) & (px[..., 1] < 70) & (px[..., 2] < 70)
+    assert red.sum() > 20, "the defect outline must show on the thickness map"
