@@ -149,20 +149,22 @@ def frustum_segments(world_from_camera: np.ndarray, camera: Camera, depth_m: flo
     return np.array(rays + rim)
 
 
-def _coloured_mesh(mesh: trimesh.Trimesh, face_values: np.ndarray, scale: ColourScale) -> Any:
+def _coloured_mesh(
+    mesh: trimesh.Trimesh, face_values: np.ndarray, scale: ColourScale
+) -> trimesh.Trimesh:
+    """Faces unshared (3 vertices each) with linear-RGB colours (glTF COLOR_0)."""
     faces = np.asarray(mesh.faces)
     srgb = face_colours_srgb(face_values, scale)
     lin = srgb.astype(np.float64) / 255
     lin[:, :3] = srgb_to_linear(lin[:, :3])
     colours = np.round(lin * 255).astype(np.uint8)
     verts = np.asarray(mesh.vertices, dtype=np.float64)[faces].reshape(-1, 3)
-    unshared = trimesh.Trimesh(
+    return trimesh.Trimesh(
         vertices=verts,
         faces=np.arange(len(verts)).reshape(-1, 3),
         vertex_colors=np.repeat(colours, 3, axis=0),
         process=False,
     )
-    return unshared
 
 
 def _lines(segments: np.ndarray) -> trimesh.path.Path3D:

@@ -12,85 +12,19 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+from planning.cell import Cell
+from planning.coverage import CoverageResult
+from service.report.figures_plan import emissivity_map_figure
 
 __all__ = ["cell_figure", "thermal_figure", "trajectory_figure"]
 
 
-def _box_edges(centre: Sequence[float], size: Sequence[float]) -> np.ndarray:
-    c, h = np.asarray(centre, float), np.asarray(size, float) / 2
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    pts = c + corners * h
-    pairs = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
-    return np.array([[pts[i], pts[j]] for i, j in pairs])
-
-
-def _set_limits(ax: Any, lo: np.ndarray, hi: np.ndarray) -> None:
-    span = float((hi - lo).max())
-    mid = (hi + lo) / 2
-    ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
-    ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
-    ax.set_zlim(mid[2] - span / 2, mid[2] + span / 2)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
-
-
-def _draw_part(ax: Any, cell: Any, coverage: Any) -> Any:
-    mesh = cell.world_mesh_of_part()
-    eps = np.asarray(coverage.face_best_emissivity, dtype=float)
-    colours = plt.get_cmap("viridis")(np.clip(eps / 0.9, 0, 1))
-    colours[eps <= 0] = (0.85, 0.2, 0.2, 1.0)  # unseen faces in red
-    ax.add_collection3d(
-        Poly3DCollection(mesh.vertices[mesh.faces], facecolors=colours, edgecolor="none")
-    )
-    return mesh
-
-
-def _draw_cell(ax: Any, cell: Any, coverage: Any, q: np.ndarray) -> None:
-    """Overview: part, table and fixture, the robot at ``q`` and an arrow per view."""
-    mesh = _draw_part(ax, cell, coverage)
-    spec = cell.spec
-    boxes = [spec.table, spec.fixture]  # the cabinet and fence would only shrink the view
-    edges = np.concatenate([_box_edges(b.centre_m, b.size_m) for b in boxes])
-    ax.add_collection3d(Line3DCollection(edges, colors="0.55", linewidths=0.6))
-    origins = np.array([T[:3, 3] for T in cell.robot.link_poses(q)])
-    ax.plot(*origins.T, "-o", color="tab:orange", lw=3, ms=3, label="KR 16-2")
-    for vp in coverage.viewpoints:
-        p, z = vp.pose[:3, 3], vp.pose[:3, 2]
-        ax.quiver(*p, *(0.12 * z), color="k", lw=0.6, arrow_length_ratio=0.25)
-    lo = np.minimum(mesh.bounds[0], origins.min(axis=0)) - 0.05
-    hi = np.maximum(mesh.bounds[1], origins.max(axis=0)) + 0.05
-    _set_limits(ax, lo, hi)
-    ax.set_title("cell, robot at home, view axes", fontsize=9)
-
-
-def cell_figure(cell: Any, coverage: Any, path: Path, q: np.ndarray | None = None) -> Path:
-    """Overview of the cell with the camera view axes, then the part alone from both sides,
-    coloured by its best emissivity (red: unseen)."""
-    q = cell.robot.home if q is None else q
-    fig = plt.figure(figsize=(17, 6))
-    ax = fig.add_subplot(1, 3, 1, projection="3d")
-    _draw_cell(ax, cell, coverage, np.asarray(q))
-    ax.view_init(elev=22, azim=-60)
-    # from above on one side and from below on the other: where the unseen faces hide
-    for k, (elev, azim, name) in enumerate(
-        ((35, -70, "above, -y side"), (-35, 110, "below, +y side"))
-    ):
-        ax = fig.add_subplot(1, 3, k + 2, projection="3d")
-        mesh = _draw_part(ax, cell, coverage)
-        _set_limits(ax, mesh.bounds[0], mesh.bounds[1])
-        ax.view_init(elev=elev, azim=azim)
-        ax.set_title(f"part seen from {name}", fontsize=9)
-    sm = plt.cm.ScalarMappable(cmap=plt.get_cmap("viridis"), norm=plt.Normalize(0, 0.9))
-    fig.subplots_adjust(left=0.0, right=0.92, bottom=0.02, top=0.9, wspace=0.0)
-    fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="best directional emissivity (red: unseen)")
-    fig.suptitle(
-        f"{len(coverage.viewpoints)} views, area coverage {coverage.area_coverage:.1%}, "
-        f"mean emissivity {coverage.mean_emissivity:.3f}"
-    )
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+def cell_figure(
+    cell: Cell, coverage: CoverageResult, path: Path, q: np.ndarray | None = None
+) -> Path:
+    """Fig. 7 (``service.report.figures_plan.emissivity_map_figure``) written to ``path``."""
+    path.write_bytes(emissivity_map_figure(cell, coverage, q))
     return path
 
 

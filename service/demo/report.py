@@ -237,7 +237,8 @@ def write_report_folder(
 
     ``defect_faces`` (F,) bool outlines a found defect on the thickness map; ``convergence``
     (call, objective) pairs of an optimiser (e.g. FEMU) add its convergence figure;
-    ``extra_summary`` is merged into summary.json (e.g. ``defect_found``).
+    ``extra_summary`` is merged into summary.json (e.g. ``defect_found``). ``extra_pngs`` adds
+    figures by key (``"trajectory"``, ``"thermal"``; ``"fig7"`` replaces the emissivity map).
     """
     part, cov, cell = plan.cell.part, plan.coverage, plan.cell
     thick = face_thickness_map(part, cov.face_best_emissivity, rows)
@@ -246,7 +247,6 @@ def write_report_folder(
     snap_nominal = next(r["nominal_mm"] for r in rows if r["tube"] == SNAPSHOT_TUBE) * 1e-3
     snap = seat_tube_snapshot(plan, snap_nominal, quick)
     pngs = {
-        "fig7": emissivity_map_figure(cell, cov),
         "path": path_figure(cell, cov, plan.motion, plan_camera_path(plan)),
         "fig8": pose_radiosity_figure(pr, title="the first view in visiting order"),
         "fig9": fe_snapshot_figure(
@@ -260,6 +260,8 @@ def write_report_folder(
         ),
         **extra_pngs,
     }
+    if "fig7" not in pngs:
+        pngs["fig7"] = emissivity_map_figure(cell, cov)
     if convergence:
         pngs["convergence"] = convergence_figure(convergence, "objective")
     files = []

@@ -163,7 +163,11 @@ def run_demo(
     plan.motion.write_csv(csv, dt=0.012)
     files += [plan_json, thick_json, csv]
     report("report", 0.97, "FE snapshot, report.html, GLBs, summary.json")
-    extra = {"trajectory": files[1].read_bytes(), "thermal": files[2].read_bytes()}
+    extra = {
+        "fig7": files[0].read_bytes(),
+        "trajectory": files[1].read_bytes(),
+        "thermal": files[2].read_bytes(),
+    }
     files += write_report_folder(out_dir, plan, rows, extra, __doc__ or "", quick=quick)
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
     return DemoResult(plan, tuple(rows), tuple(files))

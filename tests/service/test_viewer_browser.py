@@ -188,7 +188,13 @@ def _plate_job(data_dir: Path) -> str:
             mesh, thick, thickness_scale(thick), viewpoints=poses, path_points=path
         ),
         "summary.json": json.dumps(
-            {"area_coverage": 0.5, "mean_emissivity": 0.6, "viewpoints": 1, "cycle_time_s": 12.5}
+            {
+                "area_coverage": 0.5,
+                "mean_emissivity": 0.6,
+                "viewpoints": 1,
+                "cycle_time_s": 12.5,
+                "table2": [{"tube": "seat_tube", "nominal_mm": 2.64, "computed_mm": 2.6}],
+            }
         ).encode(),
     }
     store = open_store(Settings(data_dir=data_dir).resolved_database_url())
@@ -241,6 +247,7 @@ def test_viewer_with_an_api_key_switches_quantities(
         "mean emissivity (seen area)": "0.600",
         "views": "1",
         "cycle time": "12.5 s",
+        "wall, seat_tube": "2.60 mm (nominal 2.64, −0.04)",
     }
     px = _canvas(browser, tmp_path / "emissivity.png")
     hits = _cmap_hits(px, "viridis")

@@ -59,6 +59,18 @@ export function figureRows(result) {
     seen.add(label);
     headline.push([label, fmt(v)]);
   }
+  // Table 2 of a demo summary: one row per tube
+  if (Array.isArray(result.table2)) {
+    for (const t of result.table2) {
+      if (typeof t.computed_mm !== "number" || typeof t.nominal_mm !== "number") continue;
+      const err = t.computed_mm - t.nominal_mm;
+      const sign = err >= 0 ? "+" : "−";
+      headline.push([
+        `wall, ${t.tube}`,
+        `${t.computed_mm.toFixed(2)} mm (nominal ${t.nominal_mm.toFixed(2)}, ${sign}${Math.abs(err).toFixed(2)})`,
+      ]);
+    }
+  }
   return { headline, all: flatten(result, "", [], 0) };
 }
 
