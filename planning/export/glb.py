@@ -41,6 +41,7 @@ __all__ = [
     "plan_glb",
     "srgb_to_linear",
     "thickness_scale",
+    "view_direction",
 ]
 
 # Unseen / undefined faces: a mid grey that no perceptual colour map in matplotlib produces
@@ -149,6 +150,29 @@ def frustum_segments(world_from_camera: np.ndarray, camera: Camera, depth_m: flo
     return np.array(rays + rim)
 
 
+def view_direction(mesh: trimesh.Trimesh, viewpoints: Sequence[np.ndarray] = ()) -> np.ndarray:
+    """(3,) unit direction a viewer should look along to show the part (world frame).
+
+    The cameras' mean optical axis when they agree (a plate inspected from above is shown
+    from above); when they look from all sides (a frame seen from both flanks), along the
+    part's thinnest principal axis, from the side more cameras look from, tilted 30 degrees
+    downward so the part is seen from above its flank rather than edge-on.
+    """
+    axes = np.array([np.asarray(T, dtype=np.float64)[:3, 2] for T in viewpoints]).reshape(-1, 3)
+    mean = axes.mean(axis=0) if len(axes) else np.zeros(3)
+    if np.linalg.norm(mean) > 0.7:  # mean of unit vectors: their spread is below ~45 deg
+        return mean / np.linalg.norm(mean)
+    pts = np.asarray(mesh.vertices, dtype=np.float64)
+    _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+    thin = vt[-1]
+    if len(axes) and np.sum(np.sign(axes @ thin)) < 0:
+        thin = -thin
+    d = thin + np.tan(np.deg2rad(30.0)) * np.array([0.0, 0.0, -1.0])
+    if np.linalg.norm(d) < 1e-9:
+        d = np.array([1.0, -1.0, -0.8])
+    return d / np.linalg.norm(d)
+
+
 def _coloured_mesh(
     mesh: trimesh.Trimesh, face_values: np.ndarray, scale: ColourScale
 ) -> trimesh.Trimesh:
@@ -238,11 +262,7 @@ def part_glb(
         "faces_with_value": int(finite.size),
         "viewpoints": len(viewpoints),
     }
-    if len(viewpoints):
-        # the cameras' mean optical axis: a viewer looks at the part the way they do
-        axis = np.mean([np.asarray(T, dtype=np.float64)[:3, 2] for T in viewpoints], axis=0)
-        if np.linalg.norm(axis) > 1e-9:
-            legend["view_direction"] = (axis / np.linalg.norm(axis)).tolist()
+    legend["view_direction"] = view_direction(mesh, viewpoints).tolist()
     scene.metadata["thermoplan"] = legend
     return bytes(scene.export(file_type="glb"))
 

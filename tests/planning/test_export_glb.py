@@ -136,3 +136,37 @@ def test_fit_spans_the_finite_values() -> None:
     assert (s.vmin, s.vmax) == (0.2, 0.7)
     c = ColourScale.fit(np.array([0.5, 0.5]), "e")
     assert c.vmin < 0.5 < c.vmax
+
+
+def test_view_direction_follows_the_cameras_or_the_thin_axis() -> None:
+    from planning.export.glb import view_direction
+
+    slab = trimesh.creation.box(extents=(0.6, 0.02, 0.4))  # a frame-like part in the x-z plane
+    down = np.eye(4)
+    down[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    tilted = down.copy()
+    c, s = np.cos(0.3), np.sin(0.3)
+    tilted[:3, :3] = np.array([[1, 0, 0], [0, c, -s], [0, s, c]]) @ down[:3, :3]
+    # cameras that agree: their mean axis
+    d = view_direction(slab, [down, tilted])
+    mean = (down[:3, 2] + tilted[:3, 2]) / np.linalg.norm(down[:3, 2] + tilted[:3, 2])
+    assert np.allclose(d, mean)
+
+    def looking(axis: np.ndarray) -> np.ndarray:
+        T = np.eye(4)
+        z = axis / np.linalg.norm(axis)
+        x = np.cross([0.0, 0.0, 1.0], z)
+        x /= np.linalg.norm(x)
+        T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        return T
+
+    # from both flanks, two of three from -y looking +y: along +y, 30 deg downward
+    views = [
+        looking(np.array([0.0, 1.0, 0.0])),
+        looking(np.array([0.1, 1.0, 0.0])),
+        looking(np.array([0.0, -1.0, 0.0])),
+    ]
+    d = view_direction(slab, views)
+    assert d[1] > 0 and abs(d[0]) < 1e-6
+    assert np.degrees(np.arctan2(-d[2], d[1])) == pytest.approx(30.0)
+    assert np.isclose(np.linalg.norm(d), 1.0)
