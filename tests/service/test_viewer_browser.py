@@ -118,9 +118,14 @@ def test_inspection_job_in_the_viewer(
     }
     stack = live_stack()
     stack.start_server()
-    stack.start_worker("viewer-test")
     r = httpx.post(f"{stack.base}/v1/jobs", json=body, timeout=10)
     assert r.status_code == 202, r.text
+    # the page opened while the job is queued waits for it, then shows it
+    browser.events.clear()
+    browser.navigate(f"{stack.base}/v1/jobs/{r.json()['id']}/viewer")
+    browser.wait_for("document.body && document.body.dataset.state === 'waiting'", 30)
+    assert "queued" in browser.evaluate("document.getElementById('status').textContent")
+    stack.start_worker("viewer-test")
     job = wait(
         lambda: (
             (j := httpx.get(f"{stack.base}/v1/jobs/{r.json()['id']}", timeout=10).json())["done"]
@@ -131,7 +136,7 @@ def test_inspection_job_in_the_viewer(
     )
     assert job["state"] == "succeeded", job["error"]
     assert "part_emissivity.glb" in job["artifacts"]
-    _open(browser, f"{stack.base}/v1/jobs/{job['id']}/viewer")
+    browser.wait_for("document.body.dataset.state === 'ready'", 60)
     assert _page_problems(browser) == []
     # the emissivity model is shown first, the bare geometry is the other choice
     buttons = browser.evaluate(

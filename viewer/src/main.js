@@ -60,8 +60,14 @@ async function load(api, jobId, viewer) {
   const models = orderModels(artifacts);
   const switcher = $("quantities");
   switcher.replaceChildren();
+  if (!job.done) {
+    // poll until the job ends (the Retry-After of the API is about a second)
+    setState("waiting", `the job is ${job.state} (${Math.round(100 * (job.progress?.fraction ?? 0))} %)`);
+    setTimeout(() => load(api, jobId, viewer).catch(fail), 2000);
+    return;
+  }
   if (!models.length) {
-    setState("ready", job.done ? "this job has no 3-D model" : "the job has not finished yet");
+    setState("ready", "this job has no 3-D model");
     return;
   }
   const showModel = async (model) => {
