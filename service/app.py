@@ -18,6 +18,7 @@ from service.routers import artifacts, cells, jobs, parts, system, thermograms
 from service.settings import Settings
 from service.store import JobStore, open_store
 from service.store.blobs import BlobStore
+from service.viewer import router as viewer_router
 
 __all__ = ["create_app"]
 
@@ -77,6 +78,7 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
         cells.router,
         thermograms.router,
         system.router,
+        viewer_router,
     ):
         app.include_router(router)
 

@@ -21,10 +21,14 @@ from typing import Any
 
 import numpy as np
 
+from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel
+from api_schemas.inspection import InspectionOptionsModel
+from api_schemas.motion import MotionOptionsModel
 from planning.export.trajectory import trajectory_csv
 from planning.parts import bicycle_frame
 from planning.pipeline import InspectionPlan, plan_inspection
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
+from service.demo.report import write_report_folder
 from thermal.analysis import AnalysisOptions, analyse
 from thermal.boundary import Boundary
 from thermal.excitation import Excitation
@@ -32,7 +36,7 @@ from thermal.fe1d import solve_fe1d
 from thermal.laminate import paper_cfrp
 from thermal.thermogram import Thermogram
 
-__all__ = ["TABLE2_MM", "DemoResult", "run_demo", "simulate_tube_patch"]
+__all__ = ["TABLE2_MM", "DemoResult", "quick_plan_options", "run_demo", "simulate_tube_patch"]
 
 Progress = Callable[[str, float, str], None]
 
@@ -116,13 +120,32 @@ def _thickness_study(part: Any, seed: int) -> tuple[list[dict[str, Any]], dict[s
     return rows, curves
 
 
-def run_demo(out_dir: Path, progress: Progress | None = None, seed: int = 0) -> DemoResult:
-    """Plan and evaluate the virtual inspection of the demo frame; write results to ``out_dir``."""
+def quick_plan_options() -> InspectionOptionsModel:
+    """Planning settings of ``--quick`` (tests): few candidates, at most 12 views, no local
+    improvement or refinement; seconds instead of minutes, lower coverage."""
+    cov = CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=300, tilts_rad=(0.0,), rolls_rad=(0.0,)),
+        max_viewpoints=12,
+        improve=False,
+    )
+    mot = MotionOptionsModel(sequencing_time_limit_s=1.0, refine_viewpoints=False)
+    return InspectionOptionsModel(coverage=cov, motion=mot)
+
+
+def run_demo(
+    out_dir: Path, progress: Progress | None = None, seed: int = 0, quick: bool = False
+) -> DemoResult:
+    """Plan and evaluate the virtual inspection of the demo frame; write results to ``out_dir``
+    (with ``quick``, the planning settings of ``quick_plan_options``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     report = progress or (lambda stage, fraction, message: None)
     report("part", 0.0, "building the procedural CFRP bicycle frame")
     part = bicycle_frame(seed=seed)
-    plan = plan_inspection(part, progress=lambda s, f, m: report(s, 0.02 + 0.83 * f, m))
+    plan = plan_inspection(
+        part,
+        options=quick_plan_options() if quick else None,
+        progress=lambda s, f, m: report(s, 0.02 + 0.83 * f, m),
+    )
     report("thermal", 0.86, "simulating and analysing the Table 2 tubes")
     rows, curves = _thickness_study(part, seed)
     report("figures", 0.95, "writing pictures and JSON")
@@ -139,5 +162,12 @@ def run_demo(out_dir: Path, progress: Progress | None = None, seed: int = 0) -> 
     csv = out_dir / "trajectory_12ms.csv"
     csv.write_text(trajectory_csv(plan.motion.trajectory, dt=0.012))
     files += [plan_json, thick_json, csv]
+    report("report", 0.97, "FE snapshot, report.html, GLBs, summary.json")
+    extra = {
+        "fig7": files[0].read_bytes(),
+        "trajectory": files[1].read_bytes(),
+        "thermal": files[2].read_bytes(),
+    }
+    files += write_report_folder(out_dir, plan, rows, extra, __doc__ or "", quick=quick)
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
     return DemoResult(plan, tuple(rows), tuple(files))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from api_schemas.kinds.inspection import InspectionJobRequest, InspectionPlanModel
+from planning.export.glb import plan_glb
 from planning.export.trajectory import trajectory_csv
 from planning.export.viewpoints import viewpoints_csv
 from planning.pipeline import plan_inspection
@@ -28,6 +29,7 @@ def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
     glb = cell.world_mesh_of_part().export(file_type="glb")
     assert isinstance(glb, bytes)
     ctx.add_artifact("part.glb", "model/gltf-binary", glb)
+    ctx.add_artifact("part_emissivity.glb", "model/gltf-binary", plan_glb(plan, "emissivity"))
     return model
 
 

@@ -1,0 +1,121 @@
+"""``thermoplan demo --quick``'s report folder: report.html with real pictures, GLBs with
+emissivity and thickness colours, summary.json with the figures the issue asks for."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
+
+from service.demo import TABLE2_MM, DemoResult, run_demo
+from service.demo.report import PNG_FILES, write_report_folder
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, DemoResult]:
+    out = tmp_path_factory.mktemp("demo")
+    return out, run_demo(out, quick=True)
+
+
+@pytest.fixture(scope="module")
+def quick_demo(quick_run: tuple[Path, DemoResult]) -> Path:
+    return quick_run[0]
+
+
+@pytest.mark.slow
+def test_report_images_exist_and_are_not_blank(quick_demo: Path) -> None:
+    doc = (quick_demo / "report.html").read_text()
+    images = re.findall(r'<img src="data:image/png;base64,([^"]+)"', doc)
+    assert len(images) == 7  # Fig. 7, path, Fig. 8, Fig. 9, thickness, trajectory, thermograms
+    for data in images:
+        px = np.asarray(Image.open(io.BytesIO(base64.b64decode(data))).convert("L"), dtype=float)
+        assert px.shape[0] > 300 and px.std() > 10.0
+    assert re.findall(r'src="(?!data:)', doc) == [] and "<link" not in doc and "<script" not in doc
+    names = [n for k, n in PNG_FILES.items() if k != "convergence"]  # no optimiser yet
+    for name in (*names, "cell_emission_map.png", "thickness.png"):
+        assert (quick_demo / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_summary_holds_the_figures(quick_demo: Path) -> None:
+    s = json.loads((quick_demo / "summary.json").read_text())
+    plan = json.loads((quick_demo / "inspection_plan.json").read_text())
+    assert s["area_coverage"] == pytest.approx(plan["coverage"]["area_coverage"])
+    assert s["mean_emissivity"] == pytest.approx(plan["coverage"]["mean_emissivity"])
+    assert s["viewpoints"] == len(plan["coverage"]["viewpoints"])
+    assert s["cycle_time_s"] == pytest.approx(plan["motion"]["cycle_time_s"])
+    assert s["cycle_time_s"] == pytest.approx(s["motion_time_s"] + s["dwell_time_s"])
+    assert [t["tube"] for t in s["table2"]] == list(TABLE2_MM)
+    for t in s["table2"]:
+        assert set(t) >= {"tube", "nominal_mm", "computed_mm", "error_mm"}
+        assert t["error_mm"] == pytest.approx(t["computed_mm"] - t["nominal_mm"])
+        assert abs(t["error_mm"]) < 0.03 * t["nominal_mm"]  # model-based inversion, 50 mK NETD
+    doc = (quick_demo / "report.html").read_text()
+    assert f"<td>{s['table2'][0]['nominal_mm']:.2f}</td>" in doc
+
+
+@pytest.mark.slow
+def test_glbs_carry_emissivity_and_thickness_colours(quick_demo: Path) -> None:
+    plan = json.loads((quick_demo / "inspection_plan.json").read_text())
+    for name, quantity in (
+        ("part_emissivity.glb", "best directional emissivity"),
+        ("part_thickness.glb", "wall thickness"),
+        ("part_nominal_thickness.glb", "wall thickness"),
+    ):
+        scene = trimesh.load(quick_demo / name, file_type="glb", process=False)
+        assert isinstance(scene, trimesh.Scene)
+        legend = scene.metadata["thermoplan"]
+        assert legend["quantity"] == quantity
+        assert legend["viewpoints"] == len(plan["coverage"]["viewpoints"])
+        part = scene.geometry["part"]
+        colours = np.asarray(part.visual.vertex_colors)[:, :3]
+        assert len(np.unique(colours, axis=0)) > 3, f"{name}: too few colours"
+    s = json.loads((quick_demo / "summary.json").read_text())
+    measured = trimesh.load(quick_demo / "part_thickness.glb", file_type="glb", process=False)
+    legend = measured.metadata["thermoplan"]
+    assert legend["unit"] == "mm"
+    computed = [t["computed_mm"] for t in s["table2"]]
+    assert legend["vmin"] <= min(computed) and max(computed) <= legend["vmax"]
+    assert 0 < legend["faces_with_value"] < legend["faces"]  # only the Table 2 tubes measured
+
+
+@pytest.mark.slow
+def test_defect_outline_convergence_and_extra_figures(
+    quick_run: tuple[Path, DemoResult], tmp_path: Path
+) -> None:
+    """What the integrator adds (a found defect, FEMU's history) lands in the report."""
+    _, result = quick_run
+    part = result.plan.cell.part
+    tube = part.face_labels == part.label_names.index("down_tube")
+    c = part.mesh.triangles_center
+    on = np.flatnonzero(tube)
+    centre = c[on[np.argmin(np.linalg.norm(c[on] - c[on].mean(axis=0), axis=1))]]
+    defect = tube & (np.linalg.norm(c - centre, axis=1) < 0.03)
+    assert defect.sum() > 20
+    history = [(k, 1.0 / k) for k in range(1, 20)]
+    files = write_report_folder(
+        tmp_path,
+        result.plan,
+        result.thickness_rows,
+        {},
+        "notes",
+        quick=True,
+        defect_faces=defect,
+        convergence=history,
+        extra_summary={"defect_found": True},
+    )
+    assert tmp_path / "convergence.png" in files
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["defect_found"] is True and "area_coverage" in s
+    doc = (tmp_path / "report.html").read_text()
+    assert len(re.findall(r'<img src="data:image/png;base64,', doc)) == 6
+    px = np.asarray(Image.open(tmp_path / "thickness_map.png").convert("RGB"), dtype=int)
+    red = (px[..., 0] > 200) & (px[..., 1] < 70) & (px[..., 2] < 70)
+    assert red.sum() > 20, "the defect outline must show on the thickness map"
