@@ -18,6 +18,7 @@ from api_schemas.coverage import CoverageOptionsModel
 from api_schemas.inspection import InspectionOptionsModel
 from api_schemas.motion import DwellModel, MotionOptionsModel, TimingOptionsModel
 from api_schemas.thermal import SimulationSpecModel, ThermogramSummaryModel
+from api_schemas.webhooks import WebhookStatus
 
 __all__ = [
     "AnalysisJobRequest",
@@ -295,6 +296,15 @@ class Job(Frozen):
     started_at: float | None = Field(default=None, description="Unix time of the last claim, s.")
     finished_at: float | None = Field(default=None, description="Unix time, s.")
     artifacts: list[str] = Field(description="Names of downloadable artifacts.")
+    eta_s: float | None = Field(
+        default=None,
+        ge=0.0,
+        description="Estimated seconds to completion of a running job (elapsed time scaled "
+        "by the remaining fraction); null when queued, finished or before the first report.",
+    )
+    webhook: WebhookStatus | None = Field(
+        default=None, description="Delivery of the `job.completed` event; null without webhook_url."
+    )
 
 
 class JobPage(Frozen):

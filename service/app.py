@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import threading
 from contextlib import asynccontextmanager
 from typing import Any
 
@@ -10,23 +12,32 @@ from prometheus_client import Counter
 
 from api_schemas.jobs import JobCompletedEvent
 from service.auth import KeyCache
+from service.docs import install_docs
 from service.middleware import BodyAndIdempotencyMiddleware
 from service.observability import Metrics, ObservabilityMiddleware
 from service.openapi import install_openapi
 from service.problems import install_problem_handlers
+from service.ratelimit import RateLimitMiddleware
 from service.routers import artifacts, cells, jobs, parts, system, thermograms
 from service.settings import Settings
-from service.store import JobStore, open_store
+from service.store import JobStore, open_store, redact_url
+from service.worker import sweep_leases
 
 __all__ = ["create_app"]
+
+log = logging.getLogger("thermoplan.api")
 
 DESCRIPTION = """Plans robotic active-thermography inspections and analyses thermograms.
 
 Jobs are long-running operations (Google AIP-151): `POST /v1/jobs` answers 202 with a
 `Location`; poll `GET /v1/jobs/{id}` (honour `Retry-After`, use `If-None-Match`) or pass a
-`webhook_url` to receive a signed `job.completed` event (Standard Webhooks). Every POST takes an
+`webhook_url` to receive a signed `job.completed` event (Standard Webhooks; the target must
+resolve to a public address or an allow-listed network). Every POST takes an
 `Idempotency-Key`. Every error is `application/problem+json` (RFC 9457). Authenticate with
-`Authorization: Bearer <api key>` (scopes read < write < admin).
+`Authorization: Bearer <api key>` (scopes read < write < admin; each operation states the
+scope it needs as `x-required-scope`). Each key may make `THERMOPLAN_RATE_LIMIT_PER_S`
+requests/s (bursts of `THERMOPLAN_RATE_LIMIT_BURST`); beyond that, and when the server is
+full, the answer is 429 with `Retry-After`.
 """
 
 TAGS = [
@@ -48,7 +59,20 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> Any:
+        # The API sweeps expired leases too: a dead worker's job shows `queued` again within
+        # seconds even while every live worker is busy (or none is running).
+        stop = threading.Event()
+        sweeper = threading.Thread(
+            target=sweep_leases, args=(store, settings, stop), name="lease-sweeper", daemon=True
+        )
+        sweeper.start()
+        log.info(
+            "api started",
+            extra={"data_dir": str(settings.data_dir), "store": redact_url(store.url)},
+        )
         yield
+        stop.set()
+        sweeper.join(timeout=5)
         if own_store:
             store.close()
 
@@ -58,6 +82,8 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
         description=DESCRIPTION,
         openapi_tags=TAGS,
         lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
     )
     metrics = Metrics(store.count_jobs_by_state)
     app.state.settings = settings
@@ -87,7 +113,9 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
         `webhook-id`. Failed deliveries are retried with exponential backoff.
         """
 
+    install_docs(app)
     app.add_middleware(BodyAndIdempotencyMiddleware, get_state=lambda: app.state)
+    app.add_middleware(RateLimitMiddleware, get_state=lambda: app.state)
     app.add_middleware(ObservabilityMiddleware, metrics=metrics)
     install_openapi(app)
     return app

@@ -23,6 +23,7 @@ __all__ = [
     "Principal",
     "authenticate",
     "create_api_key",
+    "metrics_guard",
     "require",
     "verify_key",
 ]
@@ -147,4 +148,16 @@ def require(scope: str) -> Callable[..., Any]:
             )
         return principal
 
+    # Read by service.openapi: every operation states the scope it needs.
+    dependency.required_scope = scope  # type: ignore[attr-defined]
     return dependency
+
+
+async def metrics_guard(request: Request) -> None:
+    """``/metrics`` needs ``Settings.metrics_scope`` (default read); "" leaves it open."""
+    scope = request.app.state.settings.metrics_scope
+    if scope:
+        await require(scope)(request, await _bearer(request))
+
+
+metrics_guard.required_scope = "read"  # type: ignore[attr-defined]

@@ -1,9 +1,9 @@
 """The service's exception subtree (under ``api_schemas.errors.ThermoplanError``).
 
-    ServiceError
-    ├── JobInputError     a job's inputs (a referenced part, cell, job, thermogram) are unusable
-    ├── JobCancelled      raised inside a job at its next progress report after a cancel
-    └── RobotAdapterError a robot adapter refused a trajectory or stopped the stream
+ServiceError
+├── JobInputError     a job's inputs (a referenced part, cell, job, thermogram) are unusable
+├── JobCancelled      raised inside a job at its next progress report after a cancel
+└── RobotAdapterError a robot adapter refused a trajectory or stopped the stream
 """
 
 from __future__ import annotations

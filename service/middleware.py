@@ -6,14 +6,22 @@ Pure ASGI (no BaseHTTPMiddleware) so responses stream and the per-request cost s
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Awaitable, Callable, MutableMapping
+from decimal import Decimal
 from typing import Any
 
 from service.auth import authenticate
 from service.problems import PROBLEM_MEDIA_TYPE, problem_bytes
 from service.store import call_store
 
-__all__ = ["BodyAndIdempotencyMiddleware", "idempotency_fingerprint", "idempotency_scope_key"]
+__all__ = [
+    "BodyAndIdempotencyMiddleware",
+    "canonical_body",
+    "idempotency_fingerprint",
+    "idempotency_scope_key",
+    "send_problem",
+]
 
 Scope = MutableMapping[str, Any]
 Message = MutableMapping[str, Any]
@@ -32,8 +40,38 @@ def idempotency_scope_key(authorization: str | None, key: str) -> str:
     return f"{who}:{key}"
 
 
-def idempotency_fingerprint(method: str, path: str, query: bytes, body: bytes) -> str:
-    return hashlib.sha256(b"\0".join([method.encode(), path.encode(), query, body])).hexdigest()
+def _number(text: str) -> Decimal:
+    # Decimal.normalize makes 0, 0.0 and 0e0 (or 10 and 1e1) one value, exactly.
+    return Decimal(text).normalize()
+
+
+def _canonical_default(obj: object) -> str:
+    if isinstance(obj, Decimal):
+        return "n:" + str(obj)
+    raise TypeError(type(obj).__name__)
+
+
+def canonical_body(body: bytes, content_type: str) -> bytes:
+    """A JSON body as parsed, re-serialised canonically (sorted keys, no spaces, numbers
+    normalised); any other body (multipart uploads, unparseable JSON) as it came."""
+    if "json" not in content_type.lower():
+        return body
+    try:
+        doc = json.loads(body, parse_float=_number, parse_int=_number)
+    except (ValueError, RecursionError):
+        return body
+    return json.dumps(
+        doc, sort_keys=True, separators=(",", ":"), default=_canonical_default
+    ).encode()
+
+
+def idempotency_fingerprint(
+    method: str, path: str, query: bytes, body: bytes, content_type: str = ""
+) -> str:
+    """Same method, path, query and *parsed* body: same fingerprint (a re-serialised
+    retry, with other key order, whitespace or ``0`` for ``0.0``, replays)."""
+    canon = canonical_body(body, content_type)
+    return hashlib.sha256(b"\0".join([method.encode(), path.encode(), query, canon])).hexdigest()
 
 
 async def _authenticated(state: Any, authorization: str | None) -> Any:
@@ -44,7 +82,10 @@ async def _authenticated(state: Any, authorization: str | None) -> Any:
     return await call_store(state.store, authenticate, state, authorization)
 
 
-async def _send_problem(send: Send, status: int, detail: str, slug: str) -> None:
+async def send_problem(
+    send: Send, status: int, detail: str, slug: str, headers: dict[str, str] | None = None
+) -> None:
+    """Send an RFC 9457 problem response from ASGI middleware."""
     body = problem_bytes(status, detail, slug=slug)
     await send(
         {
@@ -53,6 +94,7 @@ async def _send_problem(send: Send, status: int, detail: str, slug: str) -> None
             "headers": [
                 (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
                 (b"content-length", str(len(body)).encode()),
+                *((k.encode(), v.encode()) for k, v in (headers or {}).items()),
             ],
         }
     )
@@ -80,7 +122,7 @@ class BodyAndIdempotencyMiddleware:
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
         declared = headers.get("content-length", "")
         if declared.isdigit() and int(declared) > limit:
-            await _send_problem(
+            await send_problem(
                 send,
                 413,
                 f"the body has {declared} bytes; at most {limit} are allowed here",
@@ -95,7 +137,7 @@ class BodyAndIdempotencyMiddleware:
             chunk = message.get("body", b"")
             size += len(chunk)
             if size > limit:
-                await _send_problem(
+                await send_problem(
                     send, 413, f"the body exceeds {limit} bytes, the limit here", "too-large"
                 )
                 return
@@ -138,13 +180,17 @@ class BodyAndIdempotencyMiddleware:
         store = state.store
         scope_key = idempotency_scope_key(headers.get("authorization"), key)
         fingerprint = idempotency_fingerprint(
-            scope["method"], scope["path"], scope.get("query_string", b""), body
+            scope["method"],
+            scope["path"],
+            scope.get("query_string", b""),
+            body,
+            headers.get("content-type", ""),
         )
         outcome = await call_store(
             store, store.idempotency_begin, scope_key, fingerprint, PENDING_STALE_S
         )
         if outcome.status == "mismatch":
-            await _send_problem(
+            await send_problem(
                 send,
                 422,
                 "this Idempotency-Key was already used with a different request body or path; "
@@ -153,7 +199,7 @@ class BodyAndIdempotencyMiddleware:
             )
             return
         if outcome.status == "pending":
-            await _send_problem(
+            await send_problem(
                 send,
                 409,
                 "a request with this Idempotency-Key is still being processed; retry later",

@@ -5,7 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import FastAPI
+from fastapi.dependencies.models import Dependant
 from fastapi.openapi.utils import get_openapi
+from fastapi.routing import APIRoute
 
 from api_schemas.common import Problem
 from service.problems import PROBLEM_MEDIA_TYPE
@@ -13,6 +15,31 @@ from service.problems import PROBLEM_MEDIA_TYPE
 __all__ = ["build_openapi", "install_openapi"]
 
 _PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
+_RATE_LIMITED = {
+    "description": "Rate limit of the API key exceeded (THERMOPLAN_RATE_LIMIT_PER_S, "
+    "_BURST), or the server already serves THERMOPLAN_MAX_IN_FLIGHT requests; retry after "
+    "`Retry-After` seconds.",
+    "headers": {"Retry-After": {"schema": {"type": "integer", "minimum": 1}}},
+    "content": {PROBLEM_MEDIA_TYPE: {"schema": _PROBLEM_REF}},
+}
+
+
+def _scope_of(dependant: Dependant) -> str | None:
+    for dep in dependant.dependencies:
+        scope = getattr(dep.call, "required_scope", None) or _scope_of(dep)
+        if scope:
+            return str(scope)
+    return None
+
+
+def _required_scopes(app: FastAPI) -> dict[tuple[str, str], str]:
+    """(path, method) -> the scope its ``require(...)`` dependency demands."""
+    out: dict[tuple[str, str], str] = {}
+    for route in app.routes:
+        if isinstance(route, APIRoute) and (scope := _scope_of(route.dependant)):
+            for method in route.methods or ():
+                out[(route.path_format, method.lower())] = scope
+    return out
 
 
 def build_openapi(app: FastAPI) -> dict[str, Any]:
@@ -28,6 +55,16 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     schemas["Problem"] = Problem.model_json_schema(ref_template="#/components/schemas/{model}")
     for name in ("HTTPValidationError", "ValidationError"):
         schemas.pop(name, None)
+    scopes = _required_scopes(app)
+    for path, path_item in spec.get("paths", {}).items():
+        for method, op in path_item.items():
+            scope = scopes.get((path, method))
+            if scope is None:
+                continue
+            op["x-required-scope"] = scope
+            note = f"Scope: `{scope}` (a key with `{scope}` or a higher scope)."
+            op["description"] = f"{op['description']}\n\n{note}" if op.get("description") else note
+            op.setdefault("responses", {})["429"] = _RATE_LIMITED
     for path_item in [*spec.get("paths", {}).values(), *spec.get("webhooks", {}).values()]:
         for op in path_item.values():
             for code, resp in op.get("responses", {}).items():

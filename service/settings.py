@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-__all__ = ["Settings"]
+__all__ = ["Settings", "default_data_dir"]
+
+
+def default_data_dir() -> Path:
+    """``$XDG_DATA_HOME/thermoplan`` (``~/.local/share/thermoplan``): absolute, so a server
+    and a worker started in different folders still share one store."""
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base).expanduser().resolve() / "thermoplan"
 
 
 class Settings(BaseSettings):
@@ -16,7 +24,8 @@ class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="THERMOPLAN_", extra="ignore")
 
     data_dir: Path = Field(
-        default=Path("data"), description="Uploaded files, artifacts and the SQLite file live here."
+        default_factory=default_data_dir,
+        description="Uploaded files, artifacts and the SQLite file live here (made absolute).",
     )
     # Empty means a SQLite file inside data_dir: zero set-up for a single machine.
     database_url: str = Field(default="", description="sqlite:///path or postgresql://...")
@@ -26,8 +35,12 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(default=1 << 20, ge=1024)
     # A bicycle-frame STL at 5 mm elements is ~10 MB; thermograms (640x512x1000 f16) ~650 MB.
     max_upload_bytes: int = Field(default=64 << 20, ge=1024)
-    # A worker renews its lease every lease_s / 3: a dead worker's job is requeued in <= lease_s.
-    lease_s: float = Field(default=30.0, gt=0.1)
+    # A worker renews its lease every min(lease_s / 3, 0.5) s and the sweeper (in every worker
+    # and API process) requeues expired leases every sweep_interval_s: a dead worker's job is
+    # queued again within lease_s + sweep_interval_s (3.5 s), yet a worker must miss ~6
+    # heartbeats in a row (a stalled disk, a GC pause) before it loses a healthy job.
+    lease_s: float = Field(default=3.0, gt=0.1)
+    sweep_interval_s: float = Field(default=0.5, gt=0.0)
     # A job that killed its worker this many times fails instead of taking more workers down.
     max_attempts: int = Field(default=3, ge=1)
     poll_interval_s: float = Field(default=0.2, gt=0.0)
@@ -44,8 +57,28 @@ class Settings(BaseSettings):
     # Inner parallel work (FE runs): process pool size; a Dask scheduler when an address is given.
     executor_workers: int = Field(default=2, ge=1)
     dask_address: str = Field(default="")
+    # Webhook targets must resolve to public addresses; these CIDRs are allowed as well
+    # (JSON list in the environment, e.g. '["10.20.0.0/16"]' for the plant's MES network).
+    webhook_allow_networks: list[str] = Field(default_factory=list)
+    # Per API key (anonymous: per client address) token bucket in each API process: a
+    # sustained rate_limit_per_s requests/s with bursts of rate_limit_burst; more get 429 +
+    # Retry-After. 20/s is 20x what a client pacing by Retry-After (1 s) needs per job.
+    rate_limit_per_s: float = Field(default=20.0, gt=0.0)
+    rate_limit_burst: int = Field(default=40, ge=1)
+    # Requests being served at once by one API process; the next gets 429 at once instead of
+    # queueing, so under overload an answer never waits behind more than this many others.
+    max_in_flight: int = Field(default=64, ge=1)
+    # Part uploads: meshes with more faces are refused (planning.parts.PartLimits.max_faces).
+    max_part_faces: int = Field(default=2_000_000, ge=1)
+    # Prometheus /metrics needs this scope; "" serves it without a key (a private bind).
+    metrics_scope: str = Field(default="read", pattern=r"^(|read|write|admin)$")
     # Validated keys are cached this long, s: a revoked key stops working within this time.
     key_cache_s: float = Field(default=30.0, ge=0.0)
+
+    @field_validator("data_dir")
+    @classmethod
+    def _absolute(cls, value: Path) -> Path:
+        return value.expanduser().resolve()
 
     def resolved_database_url(self) -> str:
         """The configured URL, or the default SQLite file in the data directory."""

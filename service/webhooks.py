@@ -1,4 +1,9 @@
-"""Webhook delivery: Standard Webhooks signatures, retries with exponential backoff."""
+"""Webhook delivery: Standard Webhooks signatures, retries with exponential backoff.
+
+Each attempt re-checks the target (``service.netguard``: resolved addresses must be public
+or allow-listed) and connects to the checked address; redirects are not followed (a 3xx is
+a failed attempt). A refused target fails the delivery at once, without retries.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ import time
 import httpx
 from standardwebhooks.webhooks import Webhook
 
+from service.netguard import WebhookTargetError, check_target, parse_networks
 from service.settings import Settings
 from service.store import DeliveryRecord, JobStore
 
@@ -36,20 +42,41 @@ class WebhookSender:
         self.store = store
         self.settings = settings
         self.client = httpx.Client(timeout=settings.webhook_timeout_s, follow_redirects=False)
+        self.allow = parse_networks(settings.webhook_allow_networks)
+
+    def _post(self, d: DeliveryRecord, headers: dict[str, str]) -> tuple[bool, int | None, str]:
+        """One attempt: (delivered, HTTP status or None, error text); never raises."""
+        try:
+            target = check_target(d.url, self.allow)
+        except WebhookTargetError as exc:
+            return False, None, f"refused: {exc}"
+        try:
+            r = self.client.post(
+                target.pinned_url,
+                content=d.payload.encode(),
+                headers={**headers, "host": target.host_header},
+                extensions={"sni_hostname": target.host},
+            )
+        except httpx.TimeoutException:
+            return False, None, f"no answer within {self.settings.webhook_timeout_s} s"
+        except httpx.HTTPError as exc:
+            return False, None, f"connection failed ({type(exc).__name__})"
+        if 200 <= r.status_code < 300:
+            return True, r.status_code, ""
+        if 300 <= r.status_code < 400:
+            return False, r.status_code, f"HTTP {r.status_code}: redirects are not followed"
+        return False, r.status_code, f"HTTP {r.status_code}"
 
     def deliver(self, d: DeliveryRecord) -> bool:
         when = dt.datetime.now(dt.UTC)
         headers = signed_headers(self.settings.webhook_secret, d.id, d.payload, when)
-        try:
-            r = self.client.post(d.url, content=d.payload.encode(), headers=headers)
-            ok, error = 200 <= r.status_code < 300, f"HTTP {r.status_code}"
-        except httpx.HTTPError as exc:
-            ok, error = False, f"{type(exc).__name__}: {exc}"
+        ok, status, error = self._post(d, headers)
         attempts = d.attempts + 1
         next_at = None
-        if not ok and attempts < self.settings.webhook_max_attempts:
+        retry = not error.startswith("refused:")
+        if not ok and retry and attempts < self.settings.webhook_max_attempts:
             next_at = time.time() + self.settings.webhook_backoff_s * 2 ** (attempts - 1)
-        self.store.delivery_done(d.id, ok, next_at, "" if ok else error)
+        self.store.delivery_done(d.id, ok, next_at, error, status)
         log.info(
             "webhook", extra={"delivery": d.id, "job_id": d.job_id, "ok": ok, "attempt": attempts}
         )

@@ -1,5 +1,7 @@
 """The worker: claims jobs from the store under a lease, runs them, finishes them once.
 
+A sweeper thread puts jobs whose lease expired (their worker died) back in the queue every
+``sweep_interval_s``, so another worker takes them within ``lease_s + sweep_interval_s``.
 A heartbeat thread renews the lease (and writes the latest progress) every
 ``min(lease_s / 3, 0.5)`` s; it flags the job when a cancel is requested or the lease is
 lost, and the job stops at its next progress report. Results and artifacts are written
@@ -28,7 +30,7 @@ from service.store import JobRecord, JobStore
 from service.views import completed_event_payload, job_model
 from service.webhooks import WebhookSender
 
-__all__ = ["Worker", "default_worker_id"]
+__all__ = ["Worker", "default_worker_id", "sweep_leases"]
 
 log = logging.getLogger("thermoplan.worker")
 _PROBLEMS = "https://thermoplan.dev/problems/"
@@ -49,6 +51,17 @@ def _input_error_types() -> tuple[type[BaseException], ...]:
     return (JobInputError, PlanningError, ThermalError, ValidationError)
 
 
+def sweep_leases(store: JobStore, settings: Settings, stop: threading.Event) -> None:
+    """Requeue jobs of dead workers every ``sweep_interval_s`` until ``stop`` is set."""
+    while not stop.wait(settings.sweep_interval_s):
+        try:
+            n = store.requeue_expired(settings.max_attempts)
+            if n:
+                log.warning("requeued jobs whose lease expired", extra={"jobs": n})
+        except Exception:  # a restarting database must not end the sweeper
+            log.exception("lease sweep failed; retrying")
+
+
 class Worker:
     """Pulls jobs from ``store`` until ``stop`` is set; one job at a time."""
 
@@ -66,7 +79,17 @@ class Worker:
                 target=self.webhooks.loop, args=(self.stop,), name="webhooks", daemon=True
             )
             sender.start()
-        log.info("worker started", extra={"worker_id": self.worker_id})
+        sweeper = threading.Thread(
+            target=sweep_leases,
+            args=(self.store, self.settings, self.stop),
+            name="lease-sweeper",
+            daemon=True,
+        )
+        sweeper.start()
+        log.info(
+            "worker started",
+            extra={"worker_id": self.worker_id, "data_dir": str(self.settings.data_dir)},
+        )
         while not self.stop.is_set():
             try:
                 if not self.run_once():
@@ -76,6 +99,7 @@ class Worker:
                 self.stop.wait(1.0)
         if sender is not None:
             sender.join(timeout=5)
+        sweeper.join(timeout=5)
 
     def run_once(self) -> bool:
         """Claim and run one job; False when none was waiting."""

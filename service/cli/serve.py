@@ -22,10 +22,22 @@ def register(app: typer.Typer) -> None:
 
         from service.app import create_app
         from service.observability import configure_logging
+        from service.settings import Settings
+        from service.store import redact_url
 
         configure_logging(log_level.upper())
+        settings = Settings()
+        # Printed, not only logged: the first thing to check when a worker sees no jobs is
+        # whether it opened the same store.
+        typer.echo(
+            f"thermoplan serve: data dir {settings.data_dir}, store "
+            f"{redact_url(settings.resolved_database_url())}, {workers} API process(es)",
+            err=True,
+        )
         if workers == 1:
-            uvicorn.run(create_app(), host=host, port=port, log_config=None, access_log=False)
+            uvicorn.run(
+                create_app(settings), host=host, port=port, log_config=None, access_log=False
+            )
             return
         # Several processes: uvicorn imports the factory in each (the GIL caps one at a core).
         uvicorn.run(

@@ -19,13 +19,17 @@ def register(app: typer.Typer) -> None:
         """Run jobs until SIGINT/SIGTERM (the current job is finished first)."""
         from service.observability import configure_logging
         from service.settings import Settings
-        from service.store import open_store
+        from service.store import open_store, redact_url
         from service.worker import Worker
 
         configure_logging(log_level.upper())
         settings = Settings()
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        store = open_store(settings.resolved_database_url())
+        url = settings.resolved_database_url()
+        typer.echo(
+            f"thermoplan worker: data dir {settings.data_dir}, store {redact_url(url)}", err=True
+        )
+        store = open_store(url)
         w = Worker(store, settings, worker_id or None)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: w.stop.set())

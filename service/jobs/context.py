@@ -15,7 +15,11 @@ from service.store import ArtifactRecord, JobStore
 if TYPE_CHECKING:
     from service.settings import Settings
 
-__all__ = ["JobCancelled", "JobContext", "JobInputError"]
+__all__ = ["RUNNING_MAX_FRACTION", "JobCancelled", "JobContext", "JobInputError"]
+
+# While a job runs its fraction stays below this: 1.0 means finished (the store writes it
+# when the job succeeds), never "the last stage said 100 %" while results are still written.
+RUNNING_MAX_FRACTION = 0.99
 
 
 @dataclass
@@ -30,6 +34,7 @@ class JobContext:
     cancel_event: threading.Event = field(default_factory=threading.Event)
     lost_event: threading.Event = field(default_factory=threading.Event)
     latest_progress: dict[str, Any] | None = None
+    reached_fraction: float = 0.0  # the highest fraction reported: readers never see it drop
     artifacts: list[ArtifactRecord] = field(default_factory=list)
     _executor: Executor | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
@@ -40,11 +45,18 @@ class JobContext:
         return Path("artifacts") / self.job_id / str(self.attempt)
 
     def progress(self, stage: str, fraction: float, message: str = "") -> None:
-        """Record progress; raise ``JobCancelled`` if a cancel was requested or the lease lost."""
+        """Record progress; raise ``JobCancelled`` if a cancel was requested or the lease lost.
+
+        ``fraction`` is of the whole job. It is made monotone (a stage restarting at 0 does
+        not move the job backwards) and held below ``RUNNING_MAX_FRACTION`` until the end.
+        """
+        f = float(fraction)
+        f = min(max(f if f == f else 0.0, 0.0), RUNNING_MAX_FRACTION)  # NaN counts as 0
         with self._lock:
+            self.reached_fraction = max(self.reached_fraction, f)
             self.latest_progress = {
                 "stage": str(stage)[:200],
-                "fraction": min(max(float(fraction), 0.0), 1.0),
+                "fraction": self.reached_fraction,
                 "message": str(message)[:1000],
             }
         self.check_cancelled()

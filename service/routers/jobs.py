@@ -1,14 +1,18 @@
 """``/v1/jobs``: jobs as long-running operations (AIP-151)."""
 
 import shutil
+import time
 import uuid
 from typing import Annotated, Any
 
+import anyio.to_thread
 from fastapi import APIRouter, Body, Depends, Header, Path, Query, Request, Response
 
 from api_schemas.jobs import JOB_ID_PATTERN, Job, JobPage, JobState, StoredPartRef
+from api_schemas.webhooks import WebhookStatus
 from service.auth import require
 from service.jobs.registry import job_kinds, job_request_union
+from service.netguard import WebhookTargetError, check_target, parse_networks
 from service.problems import ApiError
 from service.routers.common import (
     IdempotencyKey,
@@ -22,10 +26,41 @@ from service.routers.common import (
 from service.store import FINAL_STATES, JobRecord, call_store
 from service.views import completed_event_payload, job_etag, job_model
 
-__all__ = ["build_router"]
+__all__ = ["build_router", "job_view"]
 
 JobId = Annotated[str, Path(pattern=JOB_ID_PATTERN, description="Job identifier.")]
 _HDR = {"schema": {"type": "string"}}
+
+
+def _eta_s(rec: JobRecord, now: float) -> float | None:
+    """Elapsed time scaled by the remaining fraction (the fraction's weights are measured
+    stage durations, so this is the estimate they support); None before the first report."""
+    fraction = float(rec.progress.get("fraction", 0.0))
+    if rec.state != "running" or rec.started_at is None or not 0.0 < fraction < 1.0:
+        return None
+    return round(max(now - rec.started_at, 0.0) * (1.0 - fraction) / fraction, 3)
+
+
+def _webhook_status(rec: JobRecord) -> WebhookStatus | None:
+    if not rec.webhook_url:
+        return None
+    d = rec.delivery
+    if d is None:
+        return WebhookStatus(state="waiting", delivered=False, attempts=0)
+    return WebhookStatus(
+        state=d.state,  # type: ignore[arg-type]
+        delivered=d.state == "delivered",
+        attempts=d.attempts,
+        last_status=d.last_status,
+        last_error=d.last_error,
+    )
+
+
+def job_view(rec: JobRecord) -> Job:
+    """The API model of a job with its ETA and webhook delivery state."""
+    return job_model(rec).model_copy(
+        update={"eta_s": _eta_s(rec, time.time()), "webhook": _webhook_status(rec)}
+    )
 
 
 def _job_response(rec: JobRecord, status: int = 200, retry_after: int = 1) -> Response:
@@ -33,7 +68,7 @@ def _job_response(rec: JobRecord, status: int = 200, retry_after: int = 1) -> Re
     if rec.state not in FINAL_STATES:
         headers["Retry-After"] = str(retry_after)
     return Response(
-        job_model(rec).model_dump_json(),
+        job_view(rec).model_dump_json(),
         status_code=status,
         media_type="application/json",
         headers=headers,
@@ -79,6 +114,27 @@ def _check_references(body: Any, st: Any) -> None:
         )
 
 
+def _webhook_problem(msg: str) -> ApiError:
+    return ApiError(
+        422,
+        msg,
+        slug="validation",
+        title="Request validation failed",
+        errors=[{"loc": ["body", "webhook_url"], "msg": msg, "type": "unsafe_webhook_target"}],
+    )
+
+
+async def _check_webhook(url: str | None, settings: Any) -> None:
+    """422 naming ``webhook_url`` unless the target resolves to allowed addresses only."""
+    if not url:
+        return
+    allow = parse_networks(settings.webhook_allow_networks)
+    try:  # in a thread: a DNS lookup must not stall the event loop
+        await anyio.to_thread.run_sync(check_target, url, allow)
+    except WebhookTargetError as exc:
+        raise _webhook_problem(str(exc)) from None
+
+
 def _submit(req: Any, st: Any) -> JobRecord:
     _check_references(req, st)
     return st.store.create_job(
@@ -113,6 +169,7 @@ def build_router() -> APIRouter:
     ) -> Response:
         st = state(request)
         req: Any = body
+        await _check_webhook(req.webhook_url, st.settings)
         rec = await call_store(st.store, _submit, req, st)
         st.metrics_jobs_submitted.inc()
         return _job_response(rec, 202, st.settings.retry_after_s)
@@ -141,7 +198,7 @@ def build_router() -> APIRouter:
         more = len(rows) > page_size
         rows = rows[:page_size]
         token = encode_page_token(rows[-1].seq, filters) if more else ""
-        return JobPage(jobs=[job_model(r) for r in rows], next_page_token=token)
+        return JobPage(jobs=[job_view(r) for r in rows], next_page_token=token)
 
     @router.get(
         "/{job_id:id}",

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, Depends, Request, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import BaseModel
+
+from service.auth import metrics_guard
+from service.routers.common import problems
 
 __all__ = ["router"]
 
@@ -24,8 +27,13 @@ async def healthz() -> Response:
     "/metrics",
     operation_id="getMetrics",
     summary="Prometheus metrics",
+    description="Needs a key with scope `read` unless THERMOPLAN_METRICS_SCOPE is empty.",
     response_class=Response,
-    responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}}}},
+    responses={
+        200: {"content": {"text/plain": {"schema": {"type": "string"}}}},
+        **problems(),
+    },
+    dependencies=[Depends(metrics_guard)],
 )
 def metrics(request: Request) -> Response:
     return Response(

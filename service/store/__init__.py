@@ -27,6 +27,7 @@ __all__ = [
     "ResourceRecord",
     "call_store",
     "open_store",
+    "redact_url",
 ]
 
 
@@ -44,6 +45,15 @@ async def call_store(store: Any, fn: Callable[..., T], *args: Any) -> T:
     import anyio.to_thread
 
     return await anyio.to_thread.run_sync(fn, *args)
+
+
+def redact_url(url: str) -> str:
+    """``url`` with its password replaced by ``***`` (for start-up lines and logs)."""
+    head, sep, tail = url.rpartition("@")
+    if not sep:
+        return url
+    scheme, _, cred = head.partition("://")
+    return f"{scheme}://{cred.split(':', 1)[0]}:***@{tail}"
 
 
 def open_store(url: str, *, migrate: bool = True) -> JobStore:

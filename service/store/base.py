@@ -4,6 +4,8 @@ Invariants every implementation keeps (tests check them on SQLite and PostgreSQL
 
 - ``claim`` is one atomic statement: a queued job, or a running job whose lease has expired,
   becomes running under the caller's lease, and its ``attempt`` (the fencing token) grows by one.
+- ``requeue_expired`` (the lease sweeper) puts running jobs whose lease has expired back in
+  the queue (or fails them after ``max_attempts``), so a dead worker's job waits for no poll.
 - ``heartbeat`` and ``finish`` succeed only for the current lease owner *and* attempt, so a
   worker that lost its lease can never complete a job someone else has re-claimed.
 - ``finish`` writes result, artifacts, the completion event and the webhook delivery in the same
@@ -50,6 +52,8 @@ class JobRecord:
     finished_at: float | None
     webhook_url: str | None
     artifacts: tuple[str, ...] = field(default=())
+    # The latest webhook delivery of the job (None: no webhook, or not sent yet).
+    delivery: DeliveryRecord | None = None
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,7 @@ class DeliveryRecord:
     next_at: float
     state: str  # pending, delivered, failed
     last_error: str
+    last_status: int | None = None  # HTTP status of the last attempt (None: no answer)
 
 
 @dataclass(frozen=True)
@@ -141,6 +146,7 @@ class JobStore(Protocol):
         artifacts: tuple[ArtifactRecord, ...] = (),
         event_payload: str | None = None,
     ) -> bool: ...
+    def requeue_expired(self, max_attempts: int) -> int: ...
     def request_cancel(self, job_id: str, event_payload: str | None = None) -> JobRecord | None: ...
     def delete_job(self, job_id: str) -> bool: ...
     def job_events(self, job_id: str) -> list[tuple[str, int, str]]: ...
@@ -173,6 +179,11 @@ class JobStore(Protocol):
     # webhooks
     def claim_delivery(self, hold_s: float) -> DeliveryRecord | None: ...
     def delivery_done(
-        self, delivery_id: str, ok: bool, next_at: float | None, error: str
+        self,
+        delivery_id: str,
+        ok: bool,
+        next_at: float | None,
+        error: str,
+        status: int | None = None,
     ) -> None: ...
     def deliveries(self, job_id: str) -> list[DeliveryRecord]: ...

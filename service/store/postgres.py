@@ -38,12 +38,17 @@ class PostgresJobStore(SqlJobStore):
     def _sql(self, sql: str) -> str:
         return sql.replace("%", "%%").replace("?", "%s")
 
+    def _columns(self, cur: Any, table: str) -> set[str]:
+        rows = self._x(
+            cur,
+            "SELECT column_name FROM information_schema.columns WHERE table_name = ?"
+            " AND table_schema = current_schema()",
+            (table,),
+        ).fetchall()
+        return {str(r[0]) for r in rows}
+
     def migrate(self) -> None:
         # Serialise concurrent migrations (api and worker start together in compose).
         with self._tx() as cur:
             cur.execute("SELECT pg_advisory_xact_lock(7305)")
-            from service.store.sql_base import SCHEMA
-
-            for stmt in SCHEMA.format(**self._ddl_types).split(";"):
-                if stmt.strip():
-                    cur.execute(stmt)
+            self._migrate(cur)

@@ -6,6 +6,7 @@ Dialects differ only in connections, DDL types and row locking (``SqliteJobStore
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 import uuid
@@ -78,7 +79,10 @@ class SqlJobStore(SqlBase):
             names = self._x(
                 cur, "SELECT name FROM artifacts WHERE job_id = ? ORDER BY name", (job_id,)
             ).fetchall()
-        return _job(row, tuple(n[0] for n in names))
+        rec = _job(row, tuple(n[0] for n in names))
+        if rec.webhook_url:
+            rec = dataclasses.replace(rec, delivery=self.latest_deliveries([job_id]).get(job_id))
+        return rec
 
     def list_jobs(
         self, *, state: str | None, kind: str | None, before_seq: int | None, limit: int
@@ -96,7 +100,11 @@ class SqlJobStore(SqlBase):
             f"SELECT {_JOB_COLS} FROM jobs WHERE {' AND '.join(where)} ORDER BY seq DESC LIMIT ?",
             [*params, limit],
         )
-        return [_job(r) for r in rows]
+        jobs = [_job(r) for r in rows]
+        sent = self.latest_deliveries([j.id for j in jobs if j.webhook_url])
+        return [
+            dataclasses.replace(j, delivery=sent.get(j.id)) if j.id in sent else j for j in jobs
+        ]
 
     def count_jobs_by_state(self) -> dict[str, int]:
         rows = self._read("SELECT state, COUNT(*) FROM jobs GROUP BY state")
@@ -134,6 +142,37 @@ class SqlJobStore(SqlBase):
                 "INSERT INTO job_events (job_id, event, attempt, worker_id, at) VALUES (?,?,?,?,?)",
                 (job_id, state, attempt, owner or "", now),
             )
+
+    def requeue_expired(self, max_attempts: int) -> int:
+        """The lease sweeper: expired leases back to ``queued`` (or final); how many moved."""
+        now = time.time()
+        if not self._read(
+            "SELECT 1 FROM jobs WHERE state = 'running' AND lease_expires_at < ? LIMIT 1", (now,)
+        ):
+            return 0
+        with self._tx() as cur:
+            self._finalise_expired(cur, now, max_attempts)
+            rows = self._x(
+                cur,
+                f"SELECT id, attempt, lease_owner FROM jobs WHERE state = 'running'"
+                f" AND lease_expires_at < ? {self._lock_clause}",
+                (now,),
+            ).fetchall()
+            for job_id, attempt, owner in rows:
+                # The attempt stays: the next claim raises it, which fences the dead owner out.
+                self._x(
+                    cur,
+                    "UPDATE jobs SET state = 'queued', lease_owner = NULL, lease_expires_at = NULL,"
+                    " updated_at = ?, version = version + 1 WHERE id = ?",
+                    (now, job_id),
+                )
+                self._x(
+                    cur,
+                    "INSERT INTO job_events (job_id, event, attempt, worker_id, at)"
+                    " VALUES (?, 'requeued', ?, ?, ?)",
+                    (job_id, attempt, owner or "", now),
+                )
+        return len(rows)
 
     def claim(self, worker_id: str, lease_s: float, max_attempts: int) -> JobRecord | None:
         now = time.time()
@@ -215,11 +254,19 @@ class SqlJobStore(SqlBase):
         if state not in FINAL_STATES:
             raise ValueError(f"state must be one of {sorted(FINAL_STATES)}, got {state!r}")
         now = time.time()
+        # A succeeded job shows 1.0 whatever its last report was; a failed or cancelled one
+        # keeps the fraction it reached (how far it got is what a reader wants to know).
+        done = (
+            json.dumps({"stage": "done", "fraction": 1.0, "message": "succeeded"})
+            if state == "succeeded"
+            else None
+        )
         with self._tx() as cur:
             row = self._x(
                 cur,
                 "UPDATE jobs SET state = ?, result = ?, error = ?, finished_at = ?, updated_at = ?,"
-                " version = version + 1, lease_owner = NULL, cancel_requested = 0"
+                " version = version + 1, lease_owner = NULL, cancel_requested = 0,"
+                " progress = COALESCE(?, progress)"
                 " WHERE id = ? AND state = 'running' AND lease_owner = ? AND attempt = ?"
                 " RETURNING webhook_url",
                 (
@@ -228,6 +275,7 @@ class SqlJobStore(SqlBase):
                     json.dumps(error) if error is not None else None,
                     now,
                     now,
+                    done,
                     job_id,
                     worker_id,
                     attempt,

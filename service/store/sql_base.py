@@ -19,7 +19,7 @@ from service.store.base import (
     ResourceRecord,
 )
 
-__all__ = ["IDEMPOTENCY_TTL_S", "SCHEMA", "SqlBase"]
+__all__ = ["ADDED_COLUMNS", "IDEMPOTENCY_TTL_S", "SCHEMA", "SqlBase"]
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -52,9 +52,15 @@ CREATE INDEX IF NOT EXISTS idempotency_age ON idempotency (created_at);
 CREATE TABLE IF NOT EXISTS webhook_deliveries (
     id TEXT PRIMARY KEY, job_id TEXT NOT NULL, url TEXT NOT NULL, payload TEXT NOT NULL,
     attempts INTEGER NOT NULL DEFAULT 0, next_at {REAL} NOT NULL, state TEXT NOT NULL,
-    last_error TEXT NOT NULL DEFAULT '', created_at {REAL} NOT NULL);
+    last_error TEXT NOT NULL DEFAULT '', created_at {REAL} NOT NULL, last_status INTEGER);
 CREATE INDEX IF NOT EXISTS deliveries_due ON webhook_deliveries (state, next_at);
+CREATE INDEX IF NOT EXISTS deliveries_job ON webhook_deliveries (job_id);
+CREATE INDEX IF NOT EXISTS jobs_lease ON jobs (state, lease_expires_at);
 """
+
+# Columns added after the first release: (table, column, type); added when missing.
+ADDED_COLUMNS = (("webhook_deliveries", "last_status", "INTEGER"),)
+_DELIVERY_COLS = "id, job_id, url, payload, attempts, next_at, state, last_error, last_status"
 
 IDEMPOTENCY_TTL_S = 24 * 3600.0
 
@@ -154,12 +160,21 @@ class SqlBase:
         with self._tx(write=False) as cur:
             return list(self._x(cur, sql, params).fetchall())
 
+    def _columns(self, cur: Any, table: str) -> set[str]:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _migrate(self, cur: Any) -> None:
+        """Create missing tables and indexes, then add columns newer than the table."""
+        for stmt in SCHEMA.format(**self._ddl_types).split(";"):
+            if stmt.strip():
+                self._x(cur, stmt)
+        for table, column, ddl_type in ADDED_COLUMNS:
+            if column not in self._columns(cur, table):
+                self._x(cur, f"ALTER TABLE {table} ADD COLUMN {column} {ddl_type}")
+
     def migrate(self) -> None:
-        ddl = SCHEMA.format(**self._ddl_types)
         with self._tx() as cur:
-            for stmt in ddl.split(";"):
-                if stmt.strip():
-                    self._x(cur, stmt)
+            self._migrate(cur)
 
     # -- resources ---------------------------------------------------------------------------
     def put_resource(
@@ -296,26 +311,43 @@ class SqlBase:
                 cur,
                 f"UPDATE webhook_deliveries SET next_at = ? WHERE id = (SELECT id FROM"
                 f" webhook_deliveries WHERE state = 'pending' AND next_at <= ? ORDER BY next_at"
-                f" LIMIT 1 {self._lock_clause}) RETURNING id, job_id, url, payload, attempts,"
-                f" next_at, state, last_error",
+                f" LIMIT 1 {self._lock_clause}) RETURNING {_DELIVERY_COLS}",
                 (now + hold_s, now),
             ).fetchone()
         return DeliveryRecord(*row) if row is not None else None
 
-    def delivery_done(self, delivery_id: str, ok: bool, next_at: float | None, error: str) -> None:
+    def delivery_done(
+        self,
+        delivery_id: str,
+        ok: bool,
+        next_at: float | None,
+        error: str,
+        status: int | None = None,
+    ) -> None:
         state = "delivered" if ok else ("pending" if next_at is not None else "failed")
         with self._tx() as cur:
             self._x(
                 cur,
                 "UPDATE webhook_deliveries SET state = ?, attempts = attempts + 1,"
-                " next_at = COALESCE(?, next_at), last_error = ? WHERE id = ?",
-                (state, next_at, error[:2000], delivery_id),
+                " next_at = COALESCE(?, next_at), last_error = ?, last_status = ? WHERE id = ?",
+                (state, next_at, error[:2000], status, delivery_id),
             )
 
     def deliveries(self, job_id: str) -> list[DeliveryRecord]:
         rows = self._read(
-            "SELECT id, job_id, url, payload, attempts, next_at, state, last_error"
-            " FROM webhook_deliveries WHERE job_id = ? ORDER BY created_at",
+            f"SELECT {_DELIVERY_COLS} FROM webhook_deliveries WHERE job_id = ? ORDER BY created_at",
             (job_id,),
         )
         return [DeliveryRecord(*r) for r in rows]
+
+    def latest_deliveries(self, job_ids: Sequence[str]) -> dict[str, DeliveryRecord]:
+        """The newest delivery of each job (jobs without one are absent)."""
+        if not job_ids:
+            return {}
+        marks = ", ".join("?" for _ in job_ids)
+        rows = self._read(
+            f"SELECT {_DELIVERY_COLS} FROM webhook_deliveries WHERE job_id IN ({marks})"
+            " ORDER BY created_at",
+            tuple(job_ids),
+        )
+        return {r[1]: DeliveryRecord(*r) for r in rows}

@@ -46,6 +46,9 @@ class SqliteJobStore(SqlJobStore):
         with self._write_lock, super()._tx(True) as cur:
             yield cur
 
+    def _columns(self, cur: Any, table: str) -> set[str]:
+        return {str(r[1]) for r in self._x(cur, f"PRAGMA table_info({table})").fetchall()}
+
     def _connect(self) -> Any:
         # isolation_level=None: we issue BEGIN ourselves; check_same_thread off because one
         # connection serves one thread, but is closed from the owner's close().

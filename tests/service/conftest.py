@@ -25,7 +25,16 @@ REPO = Path(__file__).resolve().parents[2]
 
 @pytest.fixture
 def settings(tmp_path: Path) -> Settings:
-    return Settings(data_dir=tmp_path / "data", allow_anonymous=True, lease_s=2.0)
+    # Rate limits out of the way (one client makes every request); test_service_backpressure
+    # sets its own. 127.0.0.0/8 allow-listed: the webhook receivers are local threads.
+    return Settings(
+        data_dir=tmp_path / "data",
+        allow_anonymous=True,
+        lease_s=2.0,
+        rate_limit_per_s=1e6,
+        rate_limit_burst=10**6,
+        webhook_allow_networks=["127.0.0.0/8"],
+    )
 
 
 @pytest.fixture
@@ -75,6 +84,9 @@ class LiveStack:
             "THERMOPLAN_LEASE_S": "1.5",
             "THERMOPLAN_POLL_INTERVAL_S": "0.05",
             "THERMOPLAN_WEBHOOK_BACKOFF_S": "0.2",
+            "THERMOPLAN_RATE_LIMIT_PER_S": "1000000",
+            "THERMOPLAN_RATE_LIMIT_BURST": "1000000",
+            "THERMOPLAN_WEBHOOK_ALLOW_NETWORKS": '["127.0.0.0/8"]',
             **(env or {}),
         }
         self.procs: list[subprocess.Popen[bytes]] = []

@@ -131,7 +131,9 @@ def test_sigkill_worker_and_server_loses_nothing_and_completes_once(
             ]
             assert len(finals) == 1, (i, store.job_events(i))  # completed exactly once
         events = store.job_events(slow)
-        assert [(e, a, w) for e, a, w in events] == [
+        # The sweeper requeues the dead lease unless worker B claimed the expired job first.
+        assert [e for e in events if e[0] == "requeued"] in ([], [("requeued", 1, "worker-a")])
+        assert [(e, a, w) for e, a, w in events if e != "requeued"] == [
             ("claimed", 1, "worker-a"),
             ("claimed", 2, "worker-b"),
             ("succeeded", 2, "worker-b"),

@@ -35,7 +35,7 @@ def test_same_key_other_body_is_422(client: Any) -> None:
 def test_in_flight_is_409(client: Any, app: Any) -> None:
     raw = json.dumps(BODY).encode()
     key = idempotency_scope_key(None, "k-3")
-    fp = idempotency_fingerprint("POST", "/v1/jobs", b"", raw)
+    fp = idempotency_fingerprint("POST", "/v1/jobs", b"", raw, "application/json")
     # Another request with this key has begun and not answered yet.
     assert app.state.store.idempotency_begin(key, fp, 600).status == "new"
     r = client.post(
@@ -78,3 +78,28 @@ def test_cancel_is_idempotent_with_a_key(client: Any) -> None:
     r2 = client.post(f"/v1/jobs/{jid}:cancel", headers=h)
     assert r1.status_code == r2.status_code == 200  # the retry does not turn into a 409
     assert r2.json()["state"] == "cancelled"
+
+
+def test_a_reserialised_retry_replays(client: Any) -> None:
+    """Key order, whitespace and 0 for 0.0 are serialisation, not another request."""
+    h = {"Idempotency-Key": "k-5", "content-type": "application/json"}
+    first = b'{"kind": "diagnostic", "options": {"steps": 2, "duration_s": 0.0}}'
+    retry = b'{ "options" : {"duration_s":0,"steps":2.0},\n "kind":"diagnostic" }'
+    a = client.post("/v1/jobs", content=first, headers=h)
+    b = client.post("/v1/jobs", content=retry, headers=h)
+    assert a.status_code == b.status_code == 202
+    assert b.json()["id"] == a.json()["id"] and b.headers["idempotent-replayed"] == "true"
+    # A changed value is still another request.
+    other = b'{"kind": "diagnostic", "options": {"steps": 2, "duration_s": 0.5}}'
+    assert client.post("/v1/jobs", content=other, headers=h).status_code == 422
+
+
+def test_canonical_body_is_exact_on_numbers() -> None:
+    from service.middleware import canonical_body
+
+    ct = "application/json"
+    assert canonical_body(b'{"a": 10, "b": 1e1}', ct) == canonical_body(b'{"b":10.0,"a":1E+1}', ct)
+    # No float rounding: 17 significant digits that differ in the last stay different.
+    assert canonical_body(b"[0.10000000000000001]", ct) != canonical_body(b"[0.1]", ct)
+    assert canonical_body(b"not json", ct) == b"not json"
+    assert canonical_body(b"--multipart", "multipart/form-data") == b"--multipart"

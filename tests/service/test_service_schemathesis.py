@@ -21,7 +21,9 @@ from service.settings import Settings
 # production, so schemathesis also checks that requests without the key are refused.
 _DATA = Path(tempfile.mkdtemp(prefix="thermoplan-schemathesis-"))
 atexit.register(shutil.rmtree, _DATA, True)
-_APP = create_app(Settings(data_dir=_DATA, max_upload_bytes=1 << 16))
+_APP = create_app(
+    Settings(data_dir=_DATA, max_upload_bytes=1 << 16, rate_limit_per_s=1e6, rate_limit_burst=10**6)
+)
 _KEY, _ = create_api_key(_APP.state.store, "schemathesis", ("admin",))
 schema = schemathesis.openapi.from_asgi("/openapi.json", _APP)
 pytestmark = pytest.mark.slow

@@ -17,7 +17,7 @@ from service.webhooks import WebhookSender
 
 
 class _Receiver:
-    def __init__(self, fail_first: int) -> None:
+    def __init__(self, fail_first: int, status: int = 500) -> None:
         self.fail_first = fail_first
         self.calls: list[tuple[float, dict[str, str], bytes]] = []
         receiver = self
@@ -26,7 +26,10 @@ class _Receiver:
             def do_POST(self) -> None:
                 body = self.rfile.read(int(self.headers["content-length"]))
                 receiver.calls.append((time.monotonic(), dict(self.headers), body))
-                self.send_response(500 if len(receiver.calls) <= receiver.fail_first else 204)
+                failing = len(receiver.calls) <= receiver.fail_first
+                self.send_response(status if failing else 204)
+                if status in (301, 302, 307, 308):
+                    self.send_header("Location", f"{receiver.url}/elsewhere")
                 self.end_headers()
 
             def log_message(self, *args: Any) -> None:
@@ -81,6 +84,33 @@ def test_signed_delivery_with_backoff(
     assert verified["data"]["result"]["steps"] == 4
     with pytest.raises(Exception):  # noqa: B017 - any verification failure
         Webhook(s.webhook_secret).verify(body.replace(b"succeeded", b"failed"), headers)
+    hook = client.get(f"/v1/jobs/{jid}").json()["webhook"]
+    assert hook == {
+        "state": "delivered",
+        "delivered": True,
+        "attempts": 3,
+        "last_status": 204,
+        "last_error": "",
+    }
+
+
+def test_redirects_are_not_followed(
+    client: Any, app: Any, settings: Settings, run_jobs: Any
+) -> None:
+    r = _Receiver(fail_first=10, status=307)
+    try:
+        s = settings.model_copy(update={"webhook_backoff_s": 0.01, "webhook_max_attempts": 1})
+        jid = client.post("/v1/jobs", json={"kind": "diagnostic", "webhook_url": r.url}).json()[
+            "id"
+        ]
+        run_jobs()
+        WebhookSender(app.state.store, s).run_pending()
+        assert [c[2] != b"" for c in r.calls] == [True]  # one POST, the redirect not followed
+        hook = client.get(f"/v1/jobs/{jid}").json()["webhook"]
+        assert hook["state"] == "failed" and hook["last_status"] == 307
+        assert "redirect" in hook["last_error"]
+    finally:
+        r.close()
 
 
 def test_gives_up_after_max_attempts(
