@@ -10,7 +10,7 @@ from api_schemas.common import Frozen
 
 __all__ = ["DemoPartName", "PartInfo", "PartUploadMetadata"]
 
-Units = Literal["m", "mm"]
+Units = Literal["m", "cm", "mm", "in"]
 FileType = Literal["stl", "obj", "ply"]
 DemoPartName = Literal["bicycle-frame", "plate", "tube"]
 
@@ -22,7 +22,8 @@ class PartUploadMetadata(Frozen):
         min_length=1, max_length=200, description="Human-readable part name, e.g. 'frame-54'."
     )
     units: Units = Field(
-        description="Units of the coordinates in the file: 'm' or 'mm' (converted to metres)."
+        description="Units of the coordinates in the file: 'm', 'cm', 'mm' or 'in' (inch, "
+        "25.4 mm); converted to metres."
     )
     file_type: FileType | None = Field(
         default=None,
@@ -39,7 +40,7 @@ class PartInfo(Frozen):
     """Summary of a validated part (all lengths in metres, after unit conversion)."""
 
     name: str = Field(description="Part name.")
-    units: Units = Field(description="Units of the original file ('m' or 'mm').")
+    units: Units = Field(description="Units of the original file ('m', 'cm', 'mm' or 'in').")
     n_faces: int = Field(ge=0, description="Number of triangles.")
     n_vertices: int = Field(ge=0, description="Number of vertices.")
     area_m2: float = Field(ge=0, description="Total surface area in m^2.")

@@ -24,20 +24,40 @@ __all__ = [
 
 
 class PartModel(Frozen):
-    """An uploaded part mesh, content-addressed by the sha256 of the file."""
+    """An uploaded part mesh, content-addressed by the sha256 of the file.
+
+    Small files are validated inside the upload (``state`` ready at once); larger ones are
+    stored first and validated by a background ``part_validate`` job (``state`` checking,
+    then ready or invalid); the geometry fields are null until the check has run.
+    """
 
     id: str = Field(description="sha256 (hex) of the uploaded file.")
     name: str = Field(description="Name given on upload (default: the file name).")
     file_type: Literal["stl", "obj", "ply"]
-    units: Literal["m", "mm"] = Field(description="Length unit of the file's coordinates.")
-    size_bytes: int
-    n_vertices: int
-    n_faces: int
-    area_m2: float = Field(description="Surface area after unit conversion, m^2.")
-    bounds_m: tuple[tuple[float, float, float], tuple[float, float, float]] = Field(
-        description="Axis-aligned bounds (min, max), m."
+    units: Literal["m", "cm", "mm", "in"] = Field(
+        description="Length unit of the file's coordinates (in = inch, 25.4 mm)."
     )
-    warnings: list[str] = Field(description="Non-fatal findings of the mesh validation.")
+    size_bytes: int
+    state: Literal["checking", "ready", "invalid"] = Field(
+        default="ready",
+        description="checking: validation runs in the background (poll this resource); "
+        "ready: usable by jobs; invalid: rejected, see `error`.",
+    )
+    check_job_id: str | None = Field(
+        default=None, description="The `part_validate` job checking a large upload."
+    )
+    error: str | None = Field(default=None, description="Why the mesh was rejected (invalid).")
+    n_vertices: int | None = None
+    n_faces: int | None = None
+    area_m2: float | None = Field(
+        default=None, description="Surface area after unit conversion, m^2."
+    )
+    bounds_m: tuple[tuple[float, float, float], tuple[float, float, float]] | None = Field(
+        default=None, description="Axis-aligned bounds (min, max), m."
+    )
+    warnings: list[str] = Field(
+        default_factory=list, description="Non-fatal findings of the mesh validation."
+    )
     created_at: float = Field(description="Unix time, s.")
 
 

@@ -15,7 +15,7 @@ from service.auth import KeyCache
 from service.docs import install_docs
 from service.middleware import BodyAndIdempotencyMiddleware
 from service.observability import Metrics, ObservabilityMiddleware
-from service.openapi import install_openapi
+from service.openapi import install_openapi, required_scopes
 from service.problems import install_problem_handlers
 from service.ratelimit import RateLimitMiddleware
 from service.routers import artifacts, cells, jobs, parts, system, thermograms
@@ -94,14 +94,15 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
         "thermoplan_jobs_submitted", "Jobs accepted by POST /v1/jobs", registry=metrics.registry
     )
     install_problem_handlers(app)
-    for router in (
+    routers = (
         jobs.build_router(),
         artifacts.router,
         parts.router,
         cells.router,
         thermograms.router,
         system.router,
-    ):
+    )
+    for router in routers:
         app.include_router(router)
 
     @app.webhooks.post("job.completed", operation_id="jobCompleted", tags=["jobs"])
@@ -117,5 +118,5 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
     app.add_middleware(BodyAndIdempotencyMiddleware, get_state=lambda: app.state)
     app.add_middleware(RateLimitMiddleware, get_state=lambda: app.state)
     app.add_middleware(ObservabilityMiddleware, metrics=metrics)
-    install_openapi(app)
+    install_openapi(app, required_scopes(routers))
     return app

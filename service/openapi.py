@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
-from fastapi import FastAPI
+from fastapi import APIRouter, FastAPI
 from fastapi.dependencies.models import Dependant
 from fastapi.openapi.utils import get_openapi
 from fastapi.routing import APIRoute
@@ -12,7 +13,7 @@ from fastapi.routing import APIRoute
 from api_schemas.common import Problem
 from service.problems import PROBLEM_MEDIA_TYPE
 
-__all__ = ["build_openapi", "install_openapi"]
+__all__ = ["build_openapi", "install_openapi", "required_scopes"]
 
 _PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
 _RATE_LIMITED = {
@@ -32,17 +33,18 @@ def _scope_of(dependant: Dependant) -> str | None:
     return None
 
 
-def _required_scopes(app: FastAPI) -> dict[tuple[str, str], str]:
-    """(path, method) -> the scope its ``require(...)`` dependency demands."""
-    out: dict[tuple[str, str], str] = {}
-    for route in app.routes:
-        if isinstance(route, APIRoute) and (scope := _scope_of(route.dependant)):
-            for method in route.methods or ():
-                out[(route.path_format, method.lower())] = scope
+def required_scopes(routers: Sequence[APIRouter]) -> dict[str, str]:
+    """operationId -> the scope its ``require(...)`` dependency demands."""
+    out: dict[str, str] = {}
+    for router in routers:
+        for route in router.routes:
+            if isinstance(route, APIRoute) and route.operation_id:
+                if scope := _scope_of(route.dependant):
+                    out[route.operation_id] = scope
     return out
 
 
-def build_openapi(app: FastAPI) -> dict[str, Any]:
+def build_openapi(app: FastAPI, scopes: dict[str, str] | None = None) -> dict[str, Any]:
     spec = get_openapi(
         title=app.title,
         version=app.version,
@@ -55,10 +57,9 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     schemas["Problem"] = Problem.model_json_schema(ref_template="#/components/schemas/{model}")
     for name in ("HTTPValidationError", "ValidationError"):
         schemas.pop(name, None)
-    scopes = _required_scopes(app)
-    for path, path_item in spec.get("paths", {}).items():
-        for method, op in path_item.items():
-            scope = scopes.get((path, method))
+    for path_item in spec.get("paths", {}).values():
+        for op in path_item.values():
+            scope = (scopes or {}).get(op.get("operationId", ""))
             if scope is None:
                 continue
             op["x-required-scope"] = scope
@@ -78,10 +79,10 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     return spec
 
 
-def install_openapi(app: FastAPI) -> None:
+def install_openapi(app: FastAPI, scopes: dict[str, str] | None = None) -> None:
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
-            app.openapi_schema = build_openapi(app)
+            app.openapi_schema = build_openapi(app, scopes)
         return app.openapi_schema
 
     app.openapi = openapi  # type: ignore[method-assign]

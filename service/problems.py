@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from collections.abc import Mapping
 from http import HTTPStatus
 from typing import Any
@@ -19,6 +20,7 @@ __all__ = [
     "install_problem_handlers",
     "problem_bytes",
     "problem_response",
+    "validation_detail",
 ]
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
@@ -106,6 +108,87 @@ def _jsonable_errors(errors: Any) -> list[dict[str, Any]]:
     return out
 
 
+_BRANCH = re.compile(r"^[A-Z][A-Za-z0-9_]*$")  # a model class name: a union member in a loc
+_KEY_ERRORS = ("missing", "extra_forbidden")
+
+
+def _branch_at(loc: list[Any]) -> int | None:
+    for i, part in enumerate(loc):
+        if isinstance(part, str) and _BRANCH.match(part):
+            return i
+    return None
+
+
+def _branch_score(errs: list[dict[str, Any]]) -> int:
+    """Keys a branch misses or does not know: 0 when the keys present are exactly its own."""
+    return sum(e["type"] in _KEY_ERRORS for e in errs)
+
+
+def _resolve_unions(errors: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[str]]:
+    """Keep, for each plain union, only the errors of the member the client meant.
+
+    Pydantic reports a failed union member by member ("DemoPartRef.demo: Field required"
+    next to the StoredPartRef error that matters). The member meant is the one whose own
+    keys the input has: fewest missing plus unknown keys. With a tie (no key, or keys of
+    two members) a note says which keys each member needs instead.
+    """
+    groups: dict[tuple[Any, ...], dict[str, list[dict[str, Any]]]] = {}
+    for e in errors:
+        i = _branch_at(e["loc"])
+        if i is not None:
+            groups.setdefault(tuple(e["loc"][:i]), {}).setdefault(e["loc"][i], []).append(e)
+    keep = {id(e) for e in errors if _branch_at(e["loc"]) is None}
+    notes: list[str] = []
+    for prefix, branches in groups.items():
+        ranked = sorted(branches.items(), key=lambda kv: _branch_score(kv[1]))
+        best = ranked[0]
+        tie = len(ranked) > 1 and _branch_score(ranked[1][1]) == _branch_score(best[1])
+        where = ".".join(str(p) for p in prefix)
+        if tie:
+            needs = []
+            for name, errs in ranked:
+                missing = sorted({str(e["loc"][-1]) for e in errs if e["type"] == "missing"})
+                needs.append(f"{name} ({', '.join(missing)})" if missing else name)
+            notes.append(
+                f"{where}: give the keys of exactly one of {' | '.join(needs)}; the keys "
+                "present fit none of them"
+            )
+            keep |= {id(e) for _, errs in ranked for e in errs}
+            continue
+        notes.append(f"{where} read as {best[0]}, from the keys present")
+        keep |= {id(e) for e in best[1]}
+    return [e for e in errors if id(e) in keep], notes
+
+
+def _without_branch(loc: list[Any]) -> str:
+    return ".".join(str(p) for p in loc if not (isinstance(p, str) and _BRANCH.match(p)))
+
+
+def validation_detail(errors: list[dict[str, Any]], body: Any) -> tuple[str, list[dict[str, Any]]]:
+    """The one-line detail of a 422 and the errors it keeps (union members resolved)."""
+    kind = body.get("kind") if isinstance(body, dict) else None
+    if isinstance(kind, str):  # the discriminated union: pydantic put the kind into the loc
+        for e in errors:
+            if e["loc"][:2] == ["body", kind]:
+                e["loc"] = ["body", *e["loc"][2:]]
+                e.setdefault("ctx", {})["kind"] = kind
+    kept, notes = _resolve_unions(errors)
+    if not kept:
+        return "invalid request", kept
+    first = kept[0]
+    detail = f"{_without_branch(first['loc'])}: {first['msg']}"
+    if notes and _branch_at(first["loc"]) is not None:
+        note = notes[0]
+        detail = note if ": give the keys" in note else f"{detail} ({note})"
+        if isinstance(kind, str) and first.get("ctx", {}).get("kind") == kind:
+            detail = f"kind={kind!r}: {detail}"
+    elif isinstance(kind, str) and first.get("ctx", {}).get("kind") == kind:
+        detail = f"kind={kind!r}: {detail}"
+    if len(kept) > 1:
+        detail += f" (and {len(kept) - 1} more)"
+    return detail, kept
+
+
 def _allowed_methods(request: Request) -> list[str]:
     """Methods of *every* operation on the path (Starlette lists only the first route's)."""
     import re
@@ -153,13 +236,10 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(request: Request, exc: RequestValidationError) -> Response:
-        errors = _jsonable_errors(exc.errors())
-        first = errors[0] if errors else {"loc": [], "msg": "invalid request"}
-        where = ".".join(str(p) for p in first["loc"])
+        detail, errors = validation_detail(_jsonable_errors(exc.errors()), exc.body)
         return problem_response(
             422,
-            f"{where}: {first['msg']}"
-            + (f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""),
+            detail,
             slug="validation",
             title="Request validation failed",
             instance=request.url.path,

@@ -68,8 +68,12 @@ class Settings(BaseSettings):
     # Requests being served at once by one API process; the next gets 429 at once instead of
     # queueing, so under overload an answer never waits behind more than this many others.
     max_in_flight: int = Field(default=64, ge=1)
-    # Part uploads: meshes with more faces are refused (planning.parts.PartLimits.max_faces).
+    # Part uploads: meshes with more faces are refused (planning.parts.PartLimits.max_faces);
+    # 64 MiB of binary STL hold at most 1.34 M faces (50 bytes each), ASCII STL far fewer.
     max_part_faces: int = Field(default=2_000_000, ge=1)
+    # Uploads up to this size are validated inside the request (~0.5 s at 4 MiB, ~80k
+    # binary-STL faces); larger ones are stored at once and checked by a part_validate job.
+    part_inline_max_bytes: int = Field(default=4 << 20, ge=0)
     # Prometheus /metrics needs this scope; "" serves it without a key (a private bind).
     metrics_scope: str = Field(default="read", pattern=r"^(|read|write|admin)$")
     # Validated keys are cached this long, s: a revoked key stops working within this time.

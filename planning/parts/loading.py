@@ -17,10 +17,18 @@ from scipy.sparse import csgraph
 from planning.errors import PartError
 from planning.parts.part import Part, PartLimits
 
-__all__ = ["FILE_TYPES", "UNIT_SCALE", "load_part", "orient_outward", "validate_mesh"]
+__all__ = [
+    "FILE_TYPES",
+    "UNIT_SCALE",
+    "load_part",
+    "orient_outward",
+    "precheck_part_bytes",
+    "validate_mesh",
+]
 
-Units = Literal["m", "mm"]
-UNIT_SCALE: dict[str, float] = {"m": 1.0, "mm": 1e-3}
+Units = Literal["m", "cm", "mm", "in"]
+# Exact factors to metres (the inch is 25.4 mm by definition, 1959).
+UNIT_SCALE: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "in": 0.0254}
 FILE_TYPES: tuple[str, ...] = ("stl", "obj", "ply")
 
 
@@ -61,6 +69,27 @@ def _check_binary_stl(data: bytes) -> None:
         )
 
 
+def precheck_part_bytes(data: bytes, file_type: str, max_faces: int) -> None:
+    """The checks that take no parsing (milliseconds on any size); raise :class:`PartError`.
+
+    Empty data, an unknown file type, a truncated STL and a binary STL declaring more
+    than ``max_faces`` triangles are refused before a slow parse is started.
+    """
+    if not data:
+        raise PartError("part file is empty (0 bytes)")
+    if file_type not in FILE_TYPES:
+        raise PartError(f"file_type must be one of {list(FILE_TYPES)}, got {file_type!r}")
+    if file_type == "stl":
+        _check_binary_stl(data)
+        is_ascii = data[:5].lower() == b"solid" and b"facet" in data[:2048]
+        if not is_ascii and (n := struct.unpack("<I", data[80:84])[0]) > max_faces:
+            raise PartError(
+                f"binary STL declares {n} triangles, more than the limit max_faces={max_faces}"
+            )
+    elif file_type == "obj":
+        _check_obj_indices(data)
+
+
 def _read_source(path_or_bytes: str | os.PathLike[str] | bytes, file_type: str | None):
     if isinstance(path_or_bytes, bytes | bytearray | memoryview):
         data = bytes(path_or_bytes)
@@ -89,9 +118,40 @@ def _read_source(path_or_bytes: str | os.PathLike[str] | bytes, file_type: str |
     return data, name, file_type
 
 
+def _check_obj_indices(data: bytes) -> None:
+    """Every face index of an OBJ names an existing vertex (1-based, or negative = relative).
+
+    Checked before parsing: the parser would fail deep inside numpy, with a message about
+    array axes that tells the user nothing about the file.
+    """
+    n_vertices = 0
+    for line_no, raw in enumerate(data.splitlines(), start=1):
+        line = raw.strip()
+        if line.startswith(b"v "):
+            n_vertices += 1
+        elif line.startswith(b"f "):
+            for token in line.split()[1:]:
+                head = token.split(b"/", 1)[0]
+                try:
+                    idx = int(head)
+                except ValueError:
+                    raise PartError(
+                        f"OBJ line {line_no}: face entry {token.decode(errors='replace')!r} is "
+                        "not a vertex index"
+                    ) from None
+                absolute = idx if idx > 0 else n_vertices + 1 + idx
+                if not 1 <= absolute <= n_vertices:
+                    raise PartError(
+                        f"OBJ line {line_no}: face refers to vertex {idx}, but only "
+                        f"{n_vertices} vertices are defined before it (indices are 1-based)"
+                    )
+
+
 def _parse(data: bytes, file_type: str) -> trimesh.Trimesh:
     if file_type == "stl":
         _check_binary_stl(data)
+    elif file_type == "obj":
+        _check_obj_indices(data)
     try:
         # NaN coordinates make trimesh's normal computation warn; validation reports them.
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -99,8 +159,10 @@ def _parse(data: bytes, file_type: str) -> trimesh.Trimesh:
                 io.BytesIO(data), file_type=file_type, force="mesh", process=False
             )
     except Exception as exc:  # trimesh raises many types on garbled input
+        # The library's own text (numpy axes, struct formats) would mean nothing to the user.
         raise PartError(
-            f"cannot parse the {file_type.upper()} data ({type(exc).__name__}: {exc})"
+            f"cannot parse the {file_type.upper()} data: it is not a complete, valid "
+            f"{file_type.upper()} file (check the export: vertex and face records, encoding)"
         ) from exc
     if not isinstance(loaded, trimesh.Trimesh):
         raise PartError(f"the {file_type.upper()} data holds no triangle mesh")
@@ -317,7 +379,7 @@ def load_part(
     ----------
     path_or_bytes : path or bytes
         File path (type from the extension unless ``file_type``) or the file content.
-    units : {"m", "mm"}
+    units : {"m", "cm", "mm", "in"}
         Units of the coordinates in the file; there is no default on purpose.
     file_type : {"stl", "obj", "ply"}, optional
         Overrides the extension; sniffed from the content for bytes when omitted.

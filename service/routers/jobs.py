@@ -78,14 +78,17 @@ def _job_response(rec: JobRecord, status: int = 200, retry_after: int = 1) -> Re
 def _check_references(body: Any, st: Any) -> None:
     errors: list[dict[str, Any]] = []
     part = getattr(body, "part", None)
-    if isinstance(part, StoredPartRef) and st.store.get_resource("part", part.part_id) is None:
-        errors.append(
-            {
-                "loc": ["body", "part", "part_id"],
-                "msg": f"no part {part.part_id} is stored",
-                "type": "not_found",
-            }
-        )
+    if isinstance(part, StoredPartRef):
+        stored = st.store.get_resource("part", part.part_id)
+        if stored is None or stored.body.get("state") == "invalid":
+            why = "is stored" if stored is None else "is valid: " + str(stored.body.get("error"))
+            errors.append(
+                {
+                    "loc": ["body", "part", "part_id"],
+                    "msg": f"no part {part.part_id} {why}",
+                    "type": "not_found" if stored is None else "invalid_part",
+                }
+            )
     for field, kind in (("cell_id", "cell"), ("thermogram_id", "thermogram")):
         ref = getattr(body, field, None)
         if ref is not None and st.store.get_resource(kind, ref) is None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import os
 import time
+import uuid
 from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
 
@@ -22,8 +23,12 @@ from fastapi import (
 )
 
 from api_schemas.resources import PartModel, PartPage
+from planning.errors import PartError
+from planning.parts import load_part
+from planning.parts.loading import precheck_part_bytes
 from service.auth import require
 from service.jobs.parts import part_path
+from service.partcheck import geometry_fields, part_limits
 from service.problems import ApiError
 from service.routers.common import (
     IdempotencyKey,
@@ -48,12 +53,23 @@ def write_atomic(path: FsPath, data: bytes) -> None:
     os.replace(tmp, path)
 
 
+def _etag(body: dict[str, Any]) -> str:
+    # The metadata changes once, when a background check ends: the state is in the tag.
+    st = body.get("state", "ready")
+    return f'"{body["id"]}"' if st == "ready" else f'"{body["id"]}.{st}"'
+
+
 def _part_response(body: dict[str, Any], status: int) -> Response:
+    """The part as stored; ``Retry-After`` while its check runs."""
     return Response(
         PartModel(**body).model_dump_json(),
         status_code=status,
         media_type="application/json",
-        headers={"ETag": f'"{body["id"]}"', "Location": f"/v1/parts/{body['id']}"},
+        headers={
+            "ETag": _etag(body),
+            "Location": f"/v1/parts/{body['id']}",
+            **({"Retry-After": "1"} if body.get("state") == "checking" else {}),
+        },
     )
 
 
@@ -67,35 +83,52 @@ def _bad_file(msg: str) -> ApiError:
     )
 
 
+_UNITS = Literal["m", "cm", "mm", "in"]
+_FILE_TYPES = ("stl", "obj", "ply")
+
+
 @router.post(
     "",
     operation_id="uploadPart",
     status_code=201,
     response_model=PartModel,
-    summary="Upload a part mesh (validated; same bytes give the same id)",
+    summary="Upload a part mesh (same bytes give the same id)",
+    description="Files up to THERMOPLAN_PART_INLINE_MAX_BYTES (default 4 MiB, ~80k binary "
+    "STL faces) are validated in the request: 201 with the geometry, or 422 with the reason. "
+    "Larger files (up to THERMOPLAN_MAX_UPLOAD_BYTES, default 64 MiB, and at most "
+    "THERMOPLAN_MAX_PART_FACES = 2,000,000 faces) are stored and answered with 202: the part "
+    "is `checking` while a `part_validate` job validates it; poll the Location.",
     responses={
         200: {"model": PartModel, "description": "Already stored with these units."},
-        201: {"description": "Stored.", "headers": {"Location": _HDR, "ETag": _HDR}},
+        201: {"description": "Stored and validated.", "headers": {"Location": _HDR, "ETag": _HDR}},
+        202: {
+            "model": PartModel,
+            "description": "Stored; validation runs in the background (state `checking`).",
+            "headers": {"Location": _HDR, "ETag": _HDR},
+        },
         **problems(409, 413),
     },
 )
 def upload_part(
     request: Request,
     file: Annotated[UploadFile, File(description="STL (ASCII or binary), OBJ or PLY.")],
-    units: Annotated[Literal["m", "mm"], Form(description="Units of the file's coordinates.")],
+    units: Annotated[
+        _UNITS,
+        Form(description="Units of the file's coordinates: m, cm, mm or in (inch, 25.4 mm)."),
+    ],
     name: Annotated[str | None, Form(min_length=1, max_length=200)] = None,
-    file_type: Annotated[Literal["stl", "obj", "ply"] | None, Form()] = None,
+    file_type: Annotated[
+        Literal["stl", "obj", "ply"] | None,
+        Form(description="Mesh format; taken from the file name's extension when absent."),
+    ] = None,
     _key: str | None = Depends(IdempotencyKey),
     _p: Any = Depends(require("write")),
 ) -> Response:
-    from planning.errors import PartError
-    from planning.parts import load_part
-
     st = state(request)
     data = file.file.read()
     filename = file.filename or "part"
     ext = FsPath(filename).suffix.lower().lstrip(".")
-    ftype = file_type or (ext if ext in ("stl", "obj", "ply") else None)
+    ftype = file_type or (ext if ext in _FILE_TYPES else None)
     if ftype is None:
         raise _bad_file(
             f"cannot tell the mesh format of {filename!r}: give file_type (stl, obj or ply) "
@@ -113,27 +146,44 @@ def upload_part(
             )
         return _part_response(existing.body, 200)
     part_name = name or (FsPath(filename).stem or "part")
-    try:
-        part = load_part(data, units, file_type=ftype, name=part_name)
-    except PartError as exc:
-        raise _bad_file(str(exc)) from exc
-    lo, hi = part.bounds
-    body = {
+    body: dict[str, Any] = {
         "id": digest,
         "name": part_name,
         "file_type": ftype,
         "units": units,
         "size_bytes": len(data),
-        "n_vertices": len(part.mesh.vertices),
-        "n_faces": part.n_faces,
-        "area_m2": float(part.area),
-        "bounds_m": [list(map(float, lo)), list(map(float, hi))],
-        "warnings": list(part.warnings),
         "created_at": time.time(),
     }
+    if len(data) > st.settings.part_inline_max_bytes:
+        return _store_for_background_check(st, data, body)
+    try:
+        part = load_part(
+            data, units, file_type=ftype, name=part_name, limits=part_limits(st.settings)
+        )
+    except PartError as exc:
+        raise _bad_file(str(exc)) from exc
+    body.update(geometry_fields(part))
     write_atomic(part_path(st.settings.data_dir, digest, ftype), data)
     rec, created = st.store.put_resource("part", digest, body)
     return _part_response(rec.body, 201 if created else 200)
+
+
+def _store_for_background_check(st: Any, data: bytes, body: dict[str, Any]) -> Response:
+    """Store the bytes, create the part as ``checking`` and queue its ``part_validate`` job."""
+    try:  # the cheap structural checks still answer at once (truncated STL, empty, ...)
+        precheck_part_bytes(data, body["file_type"], st.settings.max_part_faces)
+    except PartError as exc:
+        raise _bad_file(str(exc)) from exc
+    digest = body["id"]
+    write_atomic(part_path(st.settings.data_dir, digest, body["file_type"]), data)
+    job_id = uuid.uuid4().hex
+    body.update(state="checking", check_job_id=job_id)
+    rec, created = st.store.put_resource("part", digest, body)
+    if created:
+        st.store.create_job(
+            job_id, "part_validate", {"kind": "part_validate", "part_id": digest}, None
+        )
+    return _part_response(rec.body, 202 if created else 200)
 
 
 @router.get(
@@ -173,8 +223,8 @@ def get_part(
     rec = state(request).store.get_resource("part", part_id)
     if rec is None:
         raise not_found("part", part_id)
-    if etag_matches(if_none_match, f'"{part_id}"'):
-        return Response(status_code=304, headers={"ETag": f'"{part_id}"'})
+    if etag_matches(if_none_match, _etag(rec.body)):
+        return Response(status_code=304, headers={"ETag": _etag(rec.body)})
     return _part_response(rec.body, 200)
 
 

@@ -192,6 +192,16 @@ class SqlBase:
         assert rec is not None
         return rec, bool(created)
 
+    def update_resource(self, kind: str, res_id: str, body: dict[str, Any]) -> bool:
+        """Replace a stored resource's body (a part's check result); False if absent."""
+        with self._tx() as cur:
+            n = self._x(
+                cur,
+                "UPDATE resources SET body = ? WHERE kind = ? AND id = ?",
+                (json.dumps(body), kind, res_id),
+            ).rowcount
+        return bool(n)
+
     def get_resource(self, kind: str, res_id: str) -> ResourceRecord | None:
         rows = self._read(
             "SELECT seq, body, created_at FROM resources WHERE kind = ? AND id = ?", (kind, res_id)

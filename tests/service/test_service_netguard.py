@@ -64,7 +64,7 @@ def test_public_addresses_pass_and_names_are_resolved() -> None:
     ok = check_target("https://mes.example:8443/h", resolver=lambda h, p: ["93.184.215.14"])
     assert ok.host == "mes.example" and ok.host_header == "mes.example:8443"
     assert ok.pinned_url == "https://93.184.215.14:8443/h"
-    with pytest.raises(WebhookTargetError, match="10.0.0.5"):
+    with pytest.raises(WebhookTargetError, match=r"10\.0\.0\.5"):
         check_target("https://mes.example/h", resolver=lambda h, p: ["93.184.215.14", "10.0.0.5"])
     with pytest.raises(WebhookTargetError, match="loopback"):
         check_target("http://localhost:8080/h")

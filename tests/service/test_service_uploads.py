@@ -129,3 +129,51 @@ def test_malformed_thermograms_are_422(client: Any) -> None:
         assert r.status_code == 422, (name, r.text)
         assert r.json()["errors"][0]["loc"] == ["body", "file"]
     assert client.get("/v1/thermograms").json()["thermograms"] == []
+
+
+def test_large_uploads_return_at_once_and_are_checked_in_the_background(
+    tmp_path: Path,
+) -> None:
+    from service.worker import Worker
+
+    s = Settings(data_dir=tmp_path / "d", allow_anonymous=True, part_inline_max_bytes=1000)
+    app = create_app(s)
+    with TestClient(app) as client:
+        data = bytes(trimesh.creation.icosphere(subdivisions=2, radius=0.1).export(file_type="stl"))
+        assert len(data) > 1000
+        r = _upload(client, data, units="m", filename="ball.stl")
+        assert r.status_code == 202, r.text
+        part = r.json()
+        assert part["state"] == "checking" and part["n_faces"] is None
+        assert r.headers["location"] == f"/v1/parts/{part['id']}" and "retry-after" in r.headers
+        check = client.get(f"/v1/jobs/{part['check_job_id']}").json()
+        assert check["kind"] == "part_validate" and check["state"] == "queued"
+        assert _upload(client, data, filename="ball.stl").status_code == 200  # no second job
+        # Well-formed binary STL, 400 triangles all at one point: only the parse can tell.
+        bad = b"\0" * 80 + struct.pack("<I", 400) + b"\x01" * 50 * 400
+        rb = _upload(client, bad, filename="bad.stl")
+        assert rb.status_code == 202
+        worker = Worker(app.state.store, s, "w")
+        while worker.run_once():
+            pass
+        ready = client.get(f"/v1/parts/{part['id']}").json()
+        assert ready["state"] == "ready" and ready["n_faces"] == 320  # icosphere(2)
+        area = 4 * np.pi * 0.1**2
+        assert abs(ready["area_m2"] - area) / area < 0.02  # a 320-face sphere's facets
+        invalid = client.get(f"/v1/parts/{rb.json()['id']}").json()
+        assert invalid["state"] == "invalid" and "largest extent is 0 m" in invalid["error"]
+        job = client.post(
+            "/v1/jobs", json={"kind": "part_check", "part": {"part_id": invalid["id"]}}
+        )
+        assert job.status_code == 422 and "largest extent" in job.json()["detail"]
+        # A structurally broken large file is still refused inside the request.
+        trunc = _upload(client, data[:-7], filename="t.stl")
+        assert trunc.status_code == 422 and "truncated" in trunc.json()["detail"]
+    app.state.store.close()
+
+
+@pytest.mark.parametrize(("units", "scale"), [("cm", 100.0), ("mm", 1000.0), ("in", 1 / 0.0254)])
+def test_units_are_converted_to_metres(client: Any, units: str, scale: float) -> None:
+    r = _upload(client, _box_stl(scale=scale), units=units, filename=f"box-{units}.stl")
+    assert r.status_code == 201, r.text
+    assert np.allclose(r.json()["bounds_m"], [[-0.1, -0.05, -0.025], [0.1, 0.05, 0.025]], atol=1e-6)
