@@ -104,8 +104,10 @@ class LiveStack:
         self.procs.append(proc)
         return proc
 
-    def start_server(self, timeout_s: float = 30.0) -> subprocess.Popen[bytes]:
-        self.server = self._spawn("serve", "--host", "127.0.0.1", "--port", str(self.port))
+    def start_server(self, timeout_s: float = 30.0, workers: int = 1) -> subprocess.Popen[bytes]:
+        self.server = self._spawn(
+            "serve", "--host", "127.0.0.1", "--port", str(self.port), "--workers", str(workers)
+        )
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.server.poll() is not None:
