@@ -1,11 +1,16 @@
 """Service under load: 50 concurrent clients submitting and polling jobs over loopback.
 
 A real uvicorn API and two workers (subprocesses, SQLite store in WAL mode) on 127.0.0.1.
-Each client (a thread with one keep-alive connection) loops: submit a ``diagnostic`` job (zero duration), poll it every 50 ms until it
-is done, repeat. Reported: throughput, p50/p99 latency of submit and poll, each as a ratio to
-the latency of a trivial ``GET /healthz`` measured with the same 50 clients in the same run,
-and the store checked afterwards for lost or duplicated jobs. ``BENCH_SERVICE_SECONDS``
-shortens the 60 s load phase.
+Each client (a thread with one keep-alive connection and its own API key, as each MES
+cell controller would have) loops: submit a ``diagnostic`` job (zero duration), poll it until
+it is done, repeat. Stress: polls every 10 ms and ignores ``Retry-After`` even on a 429
+(closed loop, the server saturated): the rate limiter must answer 429s fast instead of
+letting answers queue. Paced: clients wait as ``Retry-After`` says (also after a 429).
+Reported: p50/p99/max latency of submit and poll, each as a ratio to ``GET /healthz``
+measured with the same 50 clients in the same run, the share of 429s, the store checked
+afterwards for lost or duplicated jobs, and the time from SIGKILL of a worker running a job
+to that job being requeued (against the configured lease + sweep interval).
+``BENCH_SERVICE_SECONDS`` shortens the 60 s load phase.
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 CLIENTS = 50
-POLL_S = 0.05
+POLL_S = 0.01
+LEASE_S, SWEEP_S = 3.0, 0.5
 
 
 def _port() -> int:
@@ -76,12 +82,12 @@ def _threads(target: Callable[[int], None]) -> None:
         t.join()
 
 
-def _healthz_phase(port: int, seconds: float, headers: dict[str, str]) -> list[float]:
+def _healthz_phase(port: int, seconds: float, keys: list[dict[str, str]]) -> list[float]:
     lat: list[float] = []
     stop = time.perf_counter() + seconds
 
-    def one(_: int) -> None:
-        c = _Conn(port, headers)
+    def one(n: int) -> None:
+        c = _Conn(port, keys[n])
         while time.perf_counter() < stop:
             t0 = time.perf_counter()
             status, _body, _h = c.call("GET", "/healthz")
@@ -93,15 +99,25 @@ def _healthz_phase(port: int, seconds: float, headers: dict[str, str]) -> list[f
 
 
 def _load_phase(
-    port: int, seconds: float, headers: dict[str, str], poll_s: float | None, tag: str
+    port: int, seconds: float, keys: list[dict[str, str]], poll_s: float | None, tag: str
 ) -> dict[str, list]:
     """``poll_s`` None: wait as the server's ``Retry-After`` says (a well-behaved client)."""
-    out: dict[str, list] = {"submit": [], "poll": [], "ids": [], "errors": [], "done": []}
+    out: dict[str, list] = {
+        "submit": [],
+        "poll": [],
+        "ids": [],
+        "errors": [],
+        "done": [],
+        "limited": [],
+    }
     stop = time.perf_counter() + seconds
     body = {"kind": "diagnostic", "options": {"duration_s": 0, "steps": 1}}
 
+    def wait(hdrs: dict[str, str]) -> None:
+        time.sleep(poll_s if poll_s is not None else float(hdrs.get("Retry-After", 1)))
+
     def one(n: int) -> None:
-        c = _Conn(port, headers)
+        c = _Conn(port, keys[n])
         if poll_s is None:  # independent clients: spread their starts over a second
             time.sleep(n / CLIENTS)
         k = 0
@@ -112,15 +128,22 @@ def _load_phase(
                 "POST", "/v1/jobs", body, **{"Idempotency-Key": f"bench-{tag}-{n}-{k}"}
             )
             out["submit"].append(time.perf_counter() - t0)
+            if status == 429:
+                out["limited"].append(1)
+                wait(hdrs)
+                continue
             if status != 202:
                 out["errors"].append(status)
                 continue
             out["ids"].append(job["id"])
             while time.perf_counter() < stop + 30:
-                time.sleep(poll_s if poll_s is not None else float(hdrs.get("Retry-After", 1)))
+                wait(hdrs)
                 t0 = time.perf_counter()
                 status, got, hdrs = c.call("GET", f"/v1/jobs/{job['id']}")
                 out["poll"].append(time.perf_counter() - t0)
+                if status == 429:
+                    out["limited"].append(1)
+                    continue
                 if status != 200:
                     out["errors"].append(status)
                     break
@@ -155,6 +178,35 @@ def _check_store(data: Path, ids: list[str]) -> tuple[int, int, int, dict[str, i
     return lost, dup, extra, counts
 
 
+def _requeue_phase(
+    port: int, headers: dict[str, str], procs: list, data: Path
+) -> tuple[float, str]:
+    """SIGKILL the worker running a long job; seconds until the job is requeued/re-claimed."""
+    from service.store import open_store
+
+    c = _Conn(port, headers)
+    status, job, _ = c.call(
+        "POST", "/v1/jobs", {"kind": "diagnostic", "options": {"duration_s": 30, "steps": 60}}
+    )
+    assert status == 202, job
+    store = open_store(f"sqlite:///{data / 'thermoplan.sqlite3'}")
+    try:
+        while True:
+            rec = store.get_job(job["id"])
+            if rec is not None and rec.state == "running" and rec.lease_owner:
+                break
+            time.sleep(0.01)
+        victim = next(p for name, p in procs if name == rec.lease_owner)
+        victim.send_signal(signal.SIGKILL)
+        victim.wait()
+        t0 = time.perf_counter()
+        while not any(e[0] == "requeued" or e[1] == 2 for e in store.job_events(job["id"])):
+            time.sleep(0.01)
+        return time.perf_counter() - t0, job["id"]
+    finally:
+        store.close()
+
+
 def run() -> str:
     seconds = float(os.environ.get("BENCH_SERVICE_SECONDS", "60"))
     tmp = Path(tempfile.mkdtemp(prefix="thermoplan-bench-"))
@@ -166,15 +218,21 @@ def run() -> str:
         **os.environ,
         "THERMOPLAN_DATA_DIR": str(data),
         "THERMOPLAN_POLL_INTERVAL_S": "0.02",
-        "THERMOPLAN_LEASE_S": "10",
+        "THERMOPLAN_LEASE_S": str(LEASE_S),
+        "THERMOPLAN_SWEEP_INTERVAL_S": str(SWEEP_S),
     }
     from service.auth import create_api_key
+    from service.settings import Settings
     from service.store import open_store
 
+    limits = Settings()
     store = open_store(f"sqlite:///{data / 'thermoplan.sqlite3'}")
-    key, _ = create_api_key(store, "bench", ("write",))
+    keys = [
+        {"Authorization": f"Bearer {create_api_key(store, f'bench-{n}', ('write',))[0]}"}
+        for n in range(CLIENTS)
+    ]
     store.close()
-    headers = {"Authorization": f"Bearer {key}"}
+    headers = keys[0]
     api_procs = os.environ.get("BENCH_SERVICE_API_WORKERS", "1")
     serve = ["serve", "--host", "127.0.0.1", "--port", str(port), "--log-level", "WARNING"]
     procs = [_spawn([*serve, "--workers", api_procs], env, tmp / "api.log")]
@@ -189,22 +247,41 @@ def run() -> str:
             if time.monotonic() > deadline or procs[0].poll() is not None:
                 raise RuntimeError("API did not start; see " + str(tmp / "api.log"))
             time.sleep(0.1)
+        named = []
         for w in range(2):
-            procs.append(
-                _spawn(
-                    ["worker", "--worker-id", f"bench-{w}", "--log-level", "WARNING"],
-                    env,
-                    tmp / f"w{w}.log",
+            named.append(
+                (
+                    f"bench-{w}",
+                    _spawn(
+                        ["worker", "--worker-id", f"bench-{w}", "--log-level", "WARNING"],
+                        env,
+                        tmp / f"w{w}.log",
+                    ),
                 )
             )
-        ref = _healthz_phase(port, min(10.0, max(3.0, seconds / 6)), headers)
+        procs += [p for _, p in named]
+        ref = _healthz_phase(port, min(10.0, max(3.0, seconds / 6)), keys)
         t0 = time.perf_counter()
-        out = _load_phase(port, seconds, headers, POLL_S, "stress")
+        out = _load_phase(port, seconds, keys, POLL_S, "stress")
         wall = time.perf_counter() - t0
         paced_s = max(10.0, seconds / 2)
+        paced_ref = _healthz_phase(port, min(10.0, max(3.0, seconds / 6)), keys)
         t0 = time.perf_counter()
-        paced = _load_phase(port, paced_s, headers, None, "paced")
+        paced = _load_phase(port, paced_s, keys, None, "paced")
         paced_wall = time.perf_counter() - t0
+        requeues = [_requeue_phase(port, headers, named, data)]
+        named.append(
+            (
+                "bench-2",
+                _spawn(
+                    ["worker", "--worker-id", "bench-2", "--log-level", "WARNING"],
+                    env,
+                    tmp / "w2.log",
+                ),
+            )
+        )
+        procs.append(named[-1][1])
+        requeues.append(_requeue_phase(port, headers, named, data))
     finally:
         for p in procs:
             p.send_signal(signal.SIGTERM)
@@ -214,7 +291,13 @@ def run() -> str:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-    lost, dup, extra, counts = _check_store(data, out["ids"] + paced["ids"])
+    long_ids = [j for _, j in requeues]
+    lost, dup, extra, counts = _check_store(data, out["ids"] + paced["ids"] + long_ids)
+    hp50, hp99 = np.percentile(paced_ref, [50, 99])
+    n_limited = len(out["limited"])
+    n_calls = len(out["submit"]) + len(out["poll"])
+    slowest = max(max(out["submit"]), max(out["poll"]))
+    requeue = float(np.median([t for t, _ in requeues]))
     shutil.rmtree(tmp, ignore_errors=True)
     h50, h99 = np.percentile(ref, [50, 99])
     s50, s99 = np.percentile(out["submit"], [50, 99])
@@ -225,29 +308,38 @@ def run() -> str:
     rows = [
         "## Service: 50 concurrent clients, SQLite store, loopback",
         "",
-        f"Load phase {wall:.1f} s (BENCH_SERVICE_SECONDS={seconds:g}), {api_procs} uvicorn API process(es), 2 job workers; "
-        f"reference = GET /healthz with the same 50 clients ({len(ref)} requests). Stress: each "
-        f"client polls every {POLL_S * 1e3:.0f} ms with no think time (closed loop, the server "
-        f"saturated). Paced ({paced_wall:.1f} s): clients wait as Retry-After says "
+        f"Load phase {wall:.1f} s (BENCH_SERVICE_SECONDS={seconds:g}), {api_procs} uvicorn API "
+        f"process(es), 2 job workers, one API key per client (rate limit "
+        f"{limits.rate_limit_per_s:g}/s, burst {limits.rate_limit_burst}, in-flight cap "
+        f"{limits.max_in_flight}); reference = GET /healthz with the same 50 clients ({len(ref)} "
+        f"requests before the stress phase, {len(paced_ref)} before the paced one). Stress: "
+        f"each client polls every {POLL_S * 1e3:.0f} ms and ignores Retry-After (closed loop, "
+        f"the server saturated). Paced ({paced_wall:.1f} s): clients wait as Retry-After says "
         f"({len(paced['ids'])} jobs, {len(paced['ids']) / paced_wall:.1f} /s).",
         "",
         "| figure | p50 (ms) | p99 (ms) | p50 / healthz p50 | p99 / healthz p99 | target |",
         "|---|---|---|---|---|---|",
-        f"| GET /healthz (reference) | {_ms(h50)} | {_ms(h99)} | 1.0 | 1.0 | |",
-        f"| POST /v1/jobs (submit) | {_ms(s50)} | {_ms(s99)} | {s50 / h50:.2f} | {s99 / h99:.2f} | p99 < 50 ms |",
-        f"| GET /v1/jobs/{{id}} (poll) | {_ms(p50)} | {_ms(p99)} | {p50 / h50:.2f} | {p99 / h99:.2f} | p99 < 20 ms |",
-        f"| paced: POST /v1/jobs | {_ms(ps50)} | {_ms(ps99)} | {ps50 / h50:.2f} | {ps99 / h99:.2f} | p99 < 50 ms |",
-        f"| paced: GET /v1/jobs/{{id}} | {_ms(pp50)} | {_ms(pp99)} | {pp50 / h50:.2f} | {pp99 / h99:.2f} | p99 < 20 ms |",
+        f"| GET /healthz (reference, stress) | {_ms(h50)} | {_ms(h99)} | 1.0 | 1.0 | |",
+        f"| stress: POST /v1/jobs (submit) | {_ms(s50)} | {_ms(s99)} | {s50 / h50:.2f} | {s99 / h99:.2f} | |",
+        f"| stress: GET /v1/jobs/{{id}} (poll) | {_ms(p50)} | {_ms(p99)} | {p50 / h50:.2f} | {p99 / h99:.2f} | |",
+        f"| GET /healthz (reference, paced) | {_ms(hp50)} | {_ms(hp99)} | 1.0 | 1.0 | |",
+        f"| paced: POST /v1/jobs | {_ms(ps50)} | {_ms(ps99)} | {ps50 / hp50:.2f} | {ps99 / hp99:.2f} | |",
+        f"| paced: GET /v1/jobs/{{id}} | {_ms(pp50)} | {_ms(pp99)} | {pp50 / hp50:.2f} | {pp99 / hp99:.2f} | p99 <= 2x healthz p99 |",
         "",
-        "| throughput / integrity | value |",
-        "|---|---|",
-        f"| stress: jobs submitted (202) | {n_jobs} ({n_jobs / wall:.1f} /s) |",
-        f"| jobs completed while polling | {len(out['done'])} ({len(out['done']) / wall:.1f} /s) |",
-        f"| polls | {len(out['poll'])} ({len(out['poll']) / wall:.1f} /s) |",
-        f"| non-2xx answers | {len(out['errors']) + len(paced['errors'])} |",
-        f"| store states afterwards | {dict(sorted(counts.items()))} |",
-        f"| lost jobs, both phases (202 but not in the store) | {lost} |",
-        f"| duplicated completions / extra jobs | {dup} / {extra} |",
+        "| backpressure / integrity | value | target |",
+        "|---|---|---|",
+        f"| stress: slowest answer (submit or poll) | {_ms(slowest)} ms | <= 1000 ms |",
+        f"| stress: answers that were 429 | {n_limited} of {n_calls} ({n_limited / max(n_calls, 1):.0%}) | |",
+        f"| paced: answers that were 429 | {len(paced['limited'])} | |",
+        f"| dead worker's job requeued after SIGKILL (median of {len(requeues)}) | {requeue:.2f} s "
+        f"({requeue / (LEASE_S + SWEEP_S):.2f} x lease + sweep = {LEASE_S + SWEEP_S:g} s) | < 5 s |",
+        f"| stress: jobs submitted (202) | {n_jobs} ({n_jobs / wall:.1f} /s) | |",
+        f"| jobs completed while polling | {len(out['done'])} ({len(out['done']) / wall:.1f} /s) | |",
+        f"| polls | {len(out['poll'])} ({len(out['poll']) / wall:.1f} /s) | |",
+        f"| other non-2xx answers | {len(out['errors']) + len(paced['errors'])} | 0 |",
+        f"| store states afterwards | {dict(sorted(counts.items()))} | |",
+        f"| lost jobs, both phases (202 but not in the store) | {lost} | 0 |",
+        f"| duplicated completions / extra jobs | {dup} / {extra} | 0 / 0 |",
     ]
     return "\n".join(rows) + "\n"
 

@@ -2,8 +2,10 @@
 
 A client that polls faster than ``Retry-After`` spends its own key's budget and gets 429s;
 it cannot make everybody's polls slow. When one API process already serves
-``max_in_flight`` requests, the next gets a 429 at once instead of waiting in a queue, so
-under saturation answers stay fast (many of them 429s) rather than slow.
+``max_in_flight`` requests, or its event loop lags behind by more than ``max_loop_lag_s``
+(requests are waiting to be read: the CPU is saturated), the next request gets a 429 at once
+instead of waiting its turn, so under saturation answers stay fast (many of them 429s)
+rather than slow. The lag is measured by a task that sleeps 10 ms and times the overshoot.
 
 The buckets live in each API process (no store round trip per request): with N processes
 behind one port a key may get up to N times the configured rate.
@@ -11,6 +13,7 @@ behind one port a key may get up to N times the configured rate.
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
 import math
 import threading
@@ -78,7 +81,19 @@ class RateLimitMiddleware:
         self.app = app
         self.get_state = get_state
         self.in_flight = 0
+        self.loop_lag_s = 0.0
         self._buckets: TokenBuckets | None = None
+        self._watcher: asyncio.Task[None] | None = None
+
+    async def _watch_lag(self) -> None:
+        """Keep ``loop_lag_s`` = the latest overshoot of a 10 ms sleep (decaying)."""
+        loop = asyncio.get_running_loop()
+        while True:
+            t0 = loop.time()
+            await asyncio.sleep(0.01)
+            lag = max(loop.time() - t0 - 0.01, 0.0)
+            # Rise at once, fall by half per tick: one quiet tick does not reopen the gate.
+            self.loop_lag_s = max(lag, self.loop_lag_s * 0.5)
 
     def buckets(self, settings: Any) -> TokenBuckets:
         if self._buckets is None:
@@ -90,6 +105,19 @@ class RateLimitMiddleware:
             await self.app(scope, receive, send)
             return
         settings = self.get_state().settings
+        if self._watcher is None or self._watcher.done():
+            self._watcher = asyncio.get_running_loop().create_task(self._watch_lag())
+        if self.loop_lag_s > settings.max_loop_lag_s:
+            await send_problem(
+                send,
+                429,
+                f"the server is saturated (requests wait {self.loop_lag_s * 1e3:.0f} ms to be "
+                f"read, more than THERMOPLAN_MAX_LOOP_LAG_S={settings.max_loop_lag_s:g} s); "
+                "retry after the Retry-After seconds",
+                "overloaded",
+                {"retry-after": "1"},
+            )
+            return
         if self.in_flight >= settings.max_in_flight:
             await send_problem(
                 send,

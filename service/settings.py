@@ -68,6 +68,9 @@ class Settings(BaseSettings):
     # Requests being served at once by one API process; the next gets 429 at once instead of
     # queueing, so under overload an answer never waits behind more than this many others.
     max_in_flight: int = Field(default=64, ge=1)
+    # ... and when its event loop runs this late (the CPU is saturated, requests wait to be
+    # read): 50 ms of lag is ~10x a poll's own service time.
+    max_loop_lag_s: float = Field(default=0.05, gt=0.0)
     # Part uploads: meshes with more faces are refused (planning.parts.PartLimits.max_faces);
     # 64 MiB of binary STL hold at most 1.34 M faces (50 bytes each), ASCII STL far fewer.
     max_part_faces: int = Field(default=2_000_000, ge=1)

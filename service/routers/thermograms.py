@@ -26,6 +26,15 @@ __all__ = ["router", "thermogram_path"]
 
 router = APIRouter(prefix="/v1/thermograms", tags=["thermograms"])
 EXTENSIONS = ("h5", "hdf5", "npy", "npz", "tif", "tiff", "mat")
+_FORMATS = {
+    "h5": "HDF5 file",
+    "hdf5": "HDF5 file",
+    "npy": "NumPy .npy array",
+    "npz": "NumPy .npz archive",
+    "tif": "multi-page TIFF",
+    "tiff": "multi-page TIFF",
+    "mat": "MATLAB .mat file",
+}
 _HDR = {"schema": {"type": "string"}}
 
 
@@ -54,8 +63,11 @@ def _inspect(data: bytes, ext: str) -> Any:
             return read_thermogram(path)
         except ThermalError as exc:
             raise _bad_file(str(exc)) from exc
-        except (OSError, ValueError, KeyError) as exc:
-            raise _bad_file(f"cannot read the .{ext} file ({type(exc).__name__}: {exc})") from exc
+        except Exception as exc:  # h5py, numpy, tifffile, scipy.io: their text means nothing here
+            raise _bad_file(
+                f"cannot read the .{ext} file: it is not a valid {_FORMATS[ext]} holding "
+                "frames (n, h, w) with times or a frame rate"
+            ) from exc
 
 
 @router.post(

@@ -21,6 +21,10 @@ from service.settings import Settings
 from service.worker import Worker
 
 REPO = Path(__file__).resolve().parents[2]
+# The load shedder answers 429 when the event loop lags 50 ms; on a shared CI machine that
+# happens at random, so the tests (and the servers they start) allow a minute, except
+# where a test sets its own value.
+os.environ.setdefault("THERMOPLAN_MAX_LOOP_LAG_S", "60")
 
 
 @pytest.fixture

@@ -81,6 +81,36 @@ def test_a_full_process_answers_429_at_once() -> None:
     assert mw.in_flight == 0
 
 
+def test_a_lagging_event_loop_sheds_load_with_429() -> None:
+    async def ok_app(scope: Any, receive: Any, send: Any) -> None:
+        await send({"type": "http.response.start", "status": 200, "headers": []})
+        await send({"type": "http.response.body", "body": b""})
+
+    class State:
+        settings = Settings(max_loop_lag_s=0.05, rate_limit_per_s=1e6, rate_limit_burst=10**6)
+
+    mw = RateLimitMiddleware(ok_app, lambda: State)
+    statuses: list[int] = []
+
+    async def send(m: dict[str, Any]) -> None:
+        if m["type"] == "http.response.start":
+            statuses.append(m["status"])
+
+    async def main() -> None:
+        scope = {"type": "http", "path": "/v1/jobs", "headers": [], "client": ("c", 1)}
+        await mw(scope, None, send)  # starts the lag watcher; admitted
+        await asyncio.sleep(0.05)
+        time.sleep(0.3)  # the loop is blocked (a saturated CPU): the watcher sees it late
+        await asyncio.sleep(0.02)
+        await mw(scope, None, send)  # shed
+        await asyncio.sleep(0.3)  # the loop is idle again: the gate reopens
+        await mw(scope, None, send)
+        await mw({**scope, "path": "/healthz"}, None, send)
+
+    asyncio.run(main())
+    assert statuses == [200, 429, 200, 200]
+
+
 def test_the_sweeper_requeues_an_expired_lease_and_fences_the_dead_owner(
     tmp_path: Any,
 ) -> None:
