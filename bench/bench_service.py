@@ -328,7 +328,8 @@ def run() -> str:
         "",
         "| backpressure / integrity | value | target |",
         "|---|---|---|",
-        f"| stress: slowest answer (submit or poll) | {_ms(slowest)} ms | <= 1000 ms |",
+        f"| stress: slowest answer (submit or poll) | {_ms(slowest)} ms (healthz reference: "
+        f"slowest {_ms(max(ref))} ms) | <= 1000 ms |",
         f"| stress: answers that were 429 | {n_limited} of {n_calls} ({n_limited / max(n_calls, 1):.0%}) | |",
         f"| paced: answers that were 429 | {len(paced['limited'])} | |",
         f"| dead worker's job requeued after SIGKILL (median of {len(requeues)}) | {requeue:.2f} s "

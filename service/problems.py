@@ -167,22 +167,21 @@ def _without_branch(loc: list[Any]) -> str:
 def validation_detail(errors: list[dict[str, Any]], body: Any) -> tuple[str, list[dict[str, Any]]]:
     """The one-line detail of a 422 and the errors it keeps (union members resolved)."""
     kind = body.get("kind") if isinstance(body, dict) else None
-    if isinstance(kind, str):  # the discriminated union: pydantic put the kind into the loc
-        for e in errors:
-            if e["loc"][:2] == ["body", kind]:
-                e["loc"] = ["body", *e["loc"][2:]]
-                e.setdefault("ctx", {})["kind"] = kind
+    # The discriminated union on `kind`: pydantic puts the tag into the loc (kept there,
+    # it is the contract), the detail says it once up front instead.
+    tagged = isinstance(kind, str) and bool(errors) and errors[0]["loc"][:2] == ["body", kind]
     kept, notes = _resolve_unions(errors)
     if not kept:
         return "invalid request", kept
     first = kept[0]
-    detail = f"{_without_branch(first['loc'])}: {first['msg']}"
+    loc = ["body", *first["loc"][2:]] if tagged else first["loc"]
+    detail = f"{_without_branch(loc)}: {first['msg']}"
     if notes and _branch_at(first["loc"]) is not None:
         note = notes[0]
+        if tagged:
+            note = note.replace(f"body.{kind}.", "body.", 1)
         detail = note if ": give the keys" in note else f"{detail} ({note})"
-        if isinstance(kind, str) and first.get("ctx", {}).get("kind") == kind:
-            detail = f"kind={kind!r}: {detail}"
-    elif isinstance(kind, str) and first.get("ctx", {}).get("kind") == kind:
+    if tagged:
         detail = f"kind={kind!r}: {detail}"
     if len(kept) > 1:
         detail += f" (and {len(kept) - 1} more)"

@@ -12,6 +12,7 @@ from api_schemas.jobs import JOB_ID_PATTERN
 from api_schemas.resources import CellCreate, CellModel, CellPage
 from service.auth import require
 from service.routers.common import (
+    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
     not_found,
     problems,
@@ -60,7 +61,14 @@ def create_cell(
 def list_cells(
     request: Request,
     page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-    page_token: Annotated[str | None, Query(max_length=512)] = None,
+    page_token: Annotated[
+        str | None,
+        Query(
+            max_length=18,
+            pattern=PAGE_TOKEN_PATTERN,
+            description="next_page_token of the previous page.",
+        ),
+    ] = None,
     _p: Any = Depends(require("read")),
 ) -> CellPage:
     bodies, token = resource_page(request, "cell", page_size, page_token)

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import base64
-import hashlib
-import json
 from typing import Any
 
 from fastapi import Header, Request
@@ -13,6 +10,7 @@ from starlette.convertors import Convertor, register_url_convertor
 from service.problems import ApiError
 
 __all__ = [
+    "PAGE_TOKEN_PATTERN",
     "IdempotencyKey",
     "decode_page_token",
     "encode_page_token",
@@ -72,35 +70,23 @@ def etag_matches(if_none_match: str | None, etag: str) -> bool:
     return "*" in tags or any(t.removeprefix("W/") == bare for t in tags)
 
 
-def _filter_sig(filters: dict[str, Any]) -> str:
-    return hashlib.sha256(json.dumps(filters, sort_keys=True).encode()).hexdigest()[:12]
+# A page token is the position (seq) to continue before: keyset paging, so any token the
+# pattern admits is a valid position (one from other filters simply continues there under
+# the filters given), and the schema can say exactly what the server accepts.
+PAGE_TOKEN_PATTERN = r"^([1-9][0-9]{0,17})?$"
 
 
-def encode_page_token(seq: int, filters: dict[str, Any]) -> str:
-    raw = json.dumps({"s": seq, "f": _filter_sig(filters)}).encode()
-    return base64.urlsafe_b64encode(raw).decode().rstrip("=")
+def encode_page_token(seq: int, filters: dict[str, Any] | None = None) -> str:
+    return str(int(seq))
 
 
-def decode_page_token(token: str | None, filters: dict[str, Any]) -> int | None:
-    """The seq to continue before; 400 if the token is garbled or from other filters."""
+def decode_page_token(token: str | None, filters: dict[str, Any] | None = None) -> int | None:
+    """The seq to continue before (None: the first page); 400 if the token is garbled."""
     if not token:
         return None
-    try:
-        raw = base64.urlsafe_b64decode(token + "=" * (-len(token) % 4))
-        data = json.loads(raw)
-        seq = int(data["s"])
-        sig = str(data["f"])
-    except (ValueError, KeyError, TypeError) as exc:
-        raise ApiError(
-            400, "page_token is not a token this server issued", slug="bad-page-token"
-        ) from exc
-    if sig != _filter_sig(filters):
-        raise ApiError(
-            400,
-            "page_token was issued for other filters; repeat the same filters when paging",
-            slug="bad-page-token",
-        )
-    return seq
+    if not token.isdigit() or len(token) > 18:
+        raise ApiError(400, "page_token is not a token this server issued", slug="bad-page-token")
+    return int(token)
 
 
 def resource_page(

@@ -31,6 +31,7 @@ from service.jobs.parts import part_path
 from service.partcheck import geometry_fields, part_limits
 from service.problems import ApiError
 from service.routers.common import (
+    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
     etag_matches,
     not_found,
@@ -196,7 +197,14 @@ def _store_for_background_check(st: Any, data: bytes, body: dict[str, Any]) -> R
 def list_parts(
     request: Request,
     page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-    page_token: Annotated[str | None, Query(max_length=512)] = None,
+    page_token: Annotated[
+        str | None,
+        Query(
+            max_length=18,
+            pattern=PAGE_TOKEN_PATTERN,
+            description="next_page_token of the previous page.",
+        ),
+    ] = None,
     _p: Any = Depends(require("read")),
 ) -> PartPage:
     bodies, token = resource_page(request, "part", page_size, page_token)

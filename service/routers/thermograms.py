@@ -14,6 +14,7 @@ from api_schemas.resources import ThermogramModel, ThermogramPage
 from service.auth import require
 from service.problems import ApiError
 from service.routers.common import (
+    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
     not_found,
     problems,
@@ -137,7 +138,14 @@ def upload_thermogram(
 def list_thermograms(
     request: Request,
     page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-    page_token: Annotated[str | None, Query(max_length=512)] = None,
+    page_token: Annotated[
+        str | None,
+        Query(
+            max_length=18,
+            pattern=PAGE_TOKEN_PATTERN,
+            description="next_page_token of the previous page.",
+        ),
+    ] = None,
     _p: Any = Depends(require("read")),
 ) -> ThermogramPage:
     bodies, token = resource_page(request, "thermogram", page_size, page_token)

@@ -35,12 +35,14 @@ T = TypeVar("T")
 
 
 async def call_store(store: Any, fn: Callable[..., T], *args: Any) -> T:
-    """Run a store call from async code: inline for SQLite, in a worker thread otherwise.
+    """Run a store call from async code: SQLite reads inline, anything else in a thread.
 
-    SQLite calls take tens of microseconds (a local file, WAL readers never wait), less than
-    a thread hop; PostgreSQL calls wait on the network and must not block the event loop.
+    SQLite reads take tens of microseconds (a local file; WAL readers never wait), less than
+    a thread hop. A write may wait for the database lock held by a worker process (SQLite's
+    busy handler sleeps in steps of up to 100 ms), and PostgreSQL calls wait on the network:
+    inline, either would stall every request of the process behind it.
     """
-    if getattr(store, "inline_calls", False):
+    if getattr(fn, "__name__", "") in getattr(store, "inline_reads", ()):
         return fn(*args)
     import anyio.to_thread
 

@@ -23,7 +23,11 @@ class SqliteJobStore(SqlJobStore):
         "BLOB": "BLOB",
     }
     _begin_write = "BEGIN IMMEDIATE"
-    inline_calls = True  # see service.store.call_store
+    # Pure reads, cheap enough to run on the event loop (see service.store.call_store);
+    # ``authenticate`` reads one key row.
+    inline_reads: ClassVar[frozenset[str]] = frozenset(
+        {"get_job", "get_resource", "get_key", "list_jobs", "authenticate", "artifacts"}
+    )
     _begin_read = "BEGIN"
 
     def __init__(self, url: str) -> None:

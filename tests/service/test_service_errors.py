@@ -13,18 +13,21 @@ import pytest
         (
             {"part_id": "bad"},
             "kind='inspection': body.part.part_id: String should match pattern",
-            [["body", "part", "StoredPartRef", "part_id"]],
+            [["body", "inspection", "part", "StoredPartRef", "part_id"]],
         ),
         (
             {"demo": "bike"},
             "kind='inspection': body.part.demo: Input should be 'bicycle-frame'",
-            [["body", "part", "DemoPartRef", "demo"]],
+            [["body", "inspection", "part", "DemoPartRef", "demo"]],
         ),
         (
             {},
             "kind='inspection': body.part: give the keys of exactly one of DemoPartRef (demo) "
             "| StoredPartRef (part_id)",
-            [["body", "part", "DemoPartRef", "demo"], ["body", "part", "StoredPartRef", "part_id"]],
+            [
+                ["body", "inspection", "part", "DemoPartRef", "demo"],
+                ["body", "inspection", "part", "StoredPartRef", "part_id"],
+            ],
         ),
     ],
 )

@@ -134,12 +134,15 @@ def test_list_paging_and_filters(client: Any, run_jobs: Any) -> None:
         if not token:
             break
     assert seen == ids[::-1]
+    # Keyset paging: a token is a position, valid under any filters (the part_check job is
+    # newer than every diagnostic one, so nothing of that kind lies before it).
     r = client.get(
         "/v1/jobs",
         params={"page_size": 2, "kind": "part_check", "page_token": page_token_of(client)},
     )
-    assert r.status_code == 400 and r.headers["content-type"] == "application/problem+json"
-    assert client.get("/v1/jobs", params={"page_token": "garbage!"}).status_code == 400
+    assert r.status_code == 200 and r.json()["jobs"] == []
+    r = client.get("/v1/jobs", params={"page_token": "garbage!"})
+    assert r.status_code == 422 and r.json()["errors"][0]["loc"] == ["query", "page_token"]
     run_jobs()
     assert len(client.get("/v1/jobs", params={"state": "succeeded"}).json()["jobs"]) == 6
 
