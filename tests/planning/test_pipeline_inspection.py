@@ -9,6 +9,7 @@ from api_schemas.inspection import InspectionPlanModel
 from planning.coverage import CoverageOptions
 from planning.parts import plate
 from planning.pipeline import InspectionPlan, plan_inspection, stage_progress
+from planning.pipeline.inspection import _SPANS
 from planning.viewpoints import CandidateOptions
 
 
@@ -70,4 +71,7 @@ def test_stage_progress_maps_into_spans() -> None:
     report("legs", 0.0, "")
     report("legs", 0.5, "")
     report("legs", 2.0, "")  # clipped
-    assert seen == [("motion/legs", 0.6), ("motion/legs", 0.8), ("motion/legs", 1.0)]
+    lo, hi = _SPANS["motion"]
+    assert seen == [("motion/legs", lo), ("motion/legs", (lo + hi) / 2), ("motion/legs", hi)]
+    # The spans tile 0..1 in order: the overall fraction never jumps back between stages.
+    assert _SPANS["coverage"][0] == 0.0 and _SPANS["coverage"][1] == lo and hi == 1.0
