@@ -7,7 +7,7 @@ import threading
 from contextlib import asynccontextmanager
 from typing import Any
 
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI
 from prometheus_client import Counter
 
 from api_schemas.jobs import JobCompletedEvent
@@ -17,6 +17,7 @@ from service.middleware import BodyAndIdempotencyMiddleware
 from service.observability import Metrics, ObservabilityMiddleware
 from service.openapi import install_openapi, required_scopes
 from service.problems import install_problem_handlers
+from service.querycheck import reject_unknown_query
 from service.ratelimit import RateLimitMiddleware
 from service.routers import artifacts, cells, jobs, parts, system, thermograms
 from service.settings import Settings
@@ -84,6 +85,7 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
         lifespan=lifespan,
         docs_url=None,
         redoc_url=None,
+        dependencies=[Depends(reject_unknown_query)],
     )
     metrics = Metrics(store.count_jobs_by_state)
     app.state.settings = settings

@@ -154,12 +154,17 @@ def check_target(
     allow: Sequence[IpNetwork] = (),
     *,
     resolver: Resolver = _system_resolver,
-) -> ResolvedTarget:
+    unresolved_ok: bool = False,
+) -> ResolvedTarget | None:
     """Parse ``url``, resolve its host and check every address; raise WebhookTargetError.
 
     All addresses a name resolves to must pass (a name with one public and one private
-    address is refused: the connection could go to either).
+    address is refused: the connection could go to either). With ``unresolved_ok`` (at
+    submit: the API host may not see the plant's DNS the workers see) a name that does
+    not resolve returns None instead of raising; the delivery checks it again.
     """
+    if any(c.isspace() or ord(c) < 32 for c in url):
+        raise WebhookTargetError("webhook_url must not contain whitespace or control characters")
     try:
         parts = urlsplit(url)
         port = parts.port
@@ -170,7 +175,8 @@ def check_target(
         raise WebhookTargetError(f"webhook_url must use http or https, got {scheme!r}")
     if parts.username is not None or parts.password is not None:
         raise WebhookTargetError("webhook_url must not contain user:password@ credentials")
-    host = (parts.hostname or "").rstrip(".")
+    host = parts.hostname or ""
+    host = host.rstrip(".") or host  # "example.com." is example.com
     if not host:
         raise WebhookTargetError(f"webhook_url {url!r} has no host")
     port = port or (443 if scheme == "https" else 80)
@@ -181,6 +187,8 @@ def check_target(
         try:
             found = resolver(host, port)
         except (OSError, UnicodeError):
+            if unresolved_ok:
+                return None
             raise WebhookTargetError(
                 f"webhook_url host {host!r} does not resolve to an address"
             ) from None

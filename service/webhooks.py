@@ -50,6 +50,7 @@ class WebhookSender:
             target = check_target(d.url, self.allow)
         except WebhookTargetError as exc:
             return False, None, f"refused: {exc}"
+        assert target is not None  # unresolved_ok is off: a failed lookup raised
         try:
             r = self.client.post(
                 target.pinned_url,

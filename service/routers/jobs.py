@@ -1,5 +1,6 @@
 """``/v1/jobs``: jobs as long-running operations (AIP-151)."""
 
+import functools
 import shutil
 import time
 import uuid
@@ -134,7 +135,9 @@ async def _check_webhook(url: str | None, settings: Any) -> None:
         return
     allow = parse_networks(settings.webhook_allow_networks)
     try:  # in a thread: a DNS lookup must not stall the event loop
-        await anyio.to_thread.run_sync(check_target, url, allow)
+        await anyio.to_thread.run_sync(
+            functools.partial(check_target, url, allow, unresolved_ok=True)
+        )
     except WebhookTargetError as exc:
         raise _webhook_problem(str(exc)) from None
 

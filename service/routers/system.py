@@ -18,7 +18,13 @@ class Health(BaseModel):
     status: str
 
 
-@router.get("/healthz", operation_id="getHealth", response_model=Health, summary="Liveness")
+@router.get(
+    "/healthz",
+    operation_id="getHealth",
+    response_model=Health,
+    summary="Liveness (no key, never rate-limited)",
+    responses={422: {"description": "An unknown query parameter was given."}},
+)
 async def healthz() -> Response:
     return Response(b'{"status":"ok"}', media_type="application/json")
 

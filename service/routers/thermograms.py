@@ -6,7 +6,7 @@ import hashlib
 import tempfile
 import time
 from pathlib import Path as FsPath
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, File, Form, Path, Query, Request, Response, UploadFile
 
@@ -53,6 +53,22 @@ def _bad_file(msg: str) -> ApiError:
     )
 
 
+def sniff_thermogram(data: bytes) -> str | None:
+    """The file type from the first bytes (HDF5, NPY, NPZ, TIFF, MAT v5), or None."""
+    head = data[:128]
+    if head.startswith(b"\x89HDF\r\n\x1a\n"):
+        return "h5"
+    if head.startswith(b"\x93NUMPY"):
+        return "npy"
+    if head.startswith(b"PK\x03\x04"):
+        return "npz"
+    if head[:4] in (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+"):
+        return "tif"
+    if head.startswith(b"MATLAB 5.0 MAT-file"):
+        return "mat"
+    return None
+
+
 def _inspect(data: bytes, ext: str) -> Any:
     from thermal.errors import ThermalError
     from thermal.io import read_thermogram
@@ -87,16 +103,22 @@ def upload_thermogram(
     request: Request,
     file: Annotated[UploadFile, File(description="Frames (n, h, w) with times or frame rate.")],
     name: Annotated[str | None, Form(min_length=1, max_length=200)] = None,
+    file_type: Annotated[
+        Literal["h5", "hdf5", "npy", "npz", "tif", "tiff", "mat"] | None,
+        Form(description="Format; else the file name's extension, else the content's magic."),
+    ] = None,
     _key: str | None = Depends(IdempotencyKey),
     _p: Any = Depends(require("write")),
 ) -> Response:
     st = state(request)
     data = file.file.read()
     filename = file.filename or "thermogram"
-    ext = FsPath(filename).suffix.lower().lstrip(".")
-    if ext not in EXTENSIONS:
+    suffix = FsPath(filename).suffix.lower().lstrip(".")
+    ext = file_type or (suffix if suffix in EXTENSIONS else sniff_thermogram(data))
+    if ext is None:
         raise _bad_file(
-            f"file name {filename!r} must end in one of {['.' + e for e in EXTENSIONS]}"
+            f"cannot tell the format of {filename!r}: give file_type, a file name ending in "
+            f"one of {['.' + e for e in EXTENSIONS]}, or an HDF5/NPY/NPZ/TIFF/MAT v5 file"
         )
     digest = hashlib.sha256(data).hexdigest()
     rec = st.store.get_resource("thermogram", digest)
