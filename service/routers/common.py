@@ -42,7 +42,8 @@ _DESCRIPTIONS = {
     403: "The API key lacks the scope this operation needs.",
     404: "No such resource.",
     409: "Conflict with the resource's state, or the Idempotency-Key is in flight.",
-    413: "Body or upload larger than the configured limit.",
+    413: "Body larger than the limit: THERMOPLAN_MAX_BODY_BYTES (default 1 MiB) for JSON, "
+    "THERMOPLAN_MAX_UPLOAD_BYTES (default 64 MiB) for part and thermogram uploads.",
     422: "Validation failed (field-level `errors`), or Idempotency-Key reused with another body.",
     500: "Internal error.",
 }

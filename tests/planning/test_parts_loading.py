@@ -83,8 +83,28 @@ def test_garbled_or_unknown_content() -> None:
 
 
 def test_units_are_required_and_checked() -> None:
-    with pytest.raises(PartError, match=r"units must be one of \['m', 'mm'\], got 'inch'"):
+    with pytest.raises(
+        PartError, match=r"units must be one of \['cm', 'in', 'm', 'mm'\], got 'inch'"
+    ):
         load_part(_box_mm().export(file_type="stl"), "inch")  # type: ignore[arg-type]
+
+
+def test_inch_and_centimetre_files_are_scaled_exactly() -> None:
+    data = _box_mm().export(file_type="stl")
+    mm = load_part(data, "mm")
+    for units, factor in (("cm", 10.0), ("in", 25.4)):  # 1 in = 25.4 mm by definition
+        other = load_part(data, units)  # type: ignore[arg-type]
+        np.testing.assert_allclose(other.bounds, np.asarray(mm.bounds) * factor, rtol=1e-12)
+
+
+def test_obj_face_index_errors_name_the_line_not_numpy() -> None:
+    obj = b"v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\nf 1 2 99\n"
+    with pytest.raises(PartError, match=r"OBJ line 5: face refers to vertex 99, but only 3"):
+        load_part(obj, "m", file_type="obj")
+    with pytest.raises(PartError, match=r"OBJ line 4: face refers to vertex -4"):
+        load_part(b"v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf -1 -2 -4\n", "m", file_type="obj")
+    ok = load_part(b"v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf -1 -2 -3\n", "m", file_type="obj")
+    assert ok.n_faces == 1
 
 
 def test_wrong_units_are_implausible_sizes() -> None:
