@@ -126,6 +126,10 @@ def test_the_compose_topology_without_docker_loses_nothing_and_runs_nothing_twic
         assert retried == [ids[0]], retried  # only the job the kill interrupted
         survivor = next(w for w in workers if w != owner)
         assert store.get_job(ids[0]).result["worker_id"] == survivor  # type: ignore[index,union-attr]
+        # Both roles said at start which folder and store they use.
+        logs = {p.name: p.read_text() for p in stack.data_dir.glob("*.log")}
+        assert any("thermoplan serve: data dir" in t for t in logs.values()), logs.keys()
+        assert sum("thermoplan worker: data dir" in t for t in logs.values()) == 2
         # Polled through both API processes: every job reads succeeded and 1.0.
         for i in ids[:20]:
             j = http.get(f"/v1/jobs/{i}").json()

@@ -177,3 +177,27 @@ def test_units_are_converted_to_metres(client: Any, units: str, scale: float) ->
     r = _upload(client, _box_stl(scale=scale), units=units, filename=f"box-{units}.stl")
     assert r.status_code == 201, r.text
     assert np.allclose(r.json()["bounds_m"], [[-0.1, -0.05, -0.025], [0.1, 0.05, 0.025]], atol=1e-6)
+
+
+def test_thermogram_format_from_file_type_or_magic(client: Any) -> None:
+    import io
+
+    from service.routers.thermograms import sniff_thermogram
+
+    buf = io.BytesIO()
+    np.save(buf, np.zeros((2, 2, 2), dtype=np.float32))
+    assert sniff_thermogram(buf.getvalue()) == "npy"
+    assert sniff_thermogram(b"\x89HDF\r\n\x1a\n" + b"\0" * 8) == "h5"
+    assert sniff_thermogram(b"II*\x00....") == "tif"
+    assert sniff_thermogram(b"random bytes") is None
+    # No usable extension and no magic: one message naming all three ways to say the format.
+    r = client.post("/v1/thermograms", files={"file": ("rec.bin", b"???", "application/x")})
+    assert r.status_code == 422 and "file_type" in r.json()["detail"]
+    # The format given explicitly is what is read (here: a broken .npy).
+    r = client.post(
+        "/v1/thermograms",
+        files={"file": ("rec.bin", b"\x93NUMPY broken", "application/x")},
+        data={"file_type": "npy"},
+    )
+    assert r.status_code == 422 and ".npy" in r.json()["detail"]
+    assert "Traceback" not in r.json()["detail"]
