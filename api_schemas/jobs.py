@@ -15,6 +15,7 @@ from pydantic import BaseModel, Field
 from api_schemas.common import Frozen, Problem
 from api_schemas.kinds import request_union, result_union
 from api_schemas.kinds._base import JOB_ID_PATTERN
+from api_schemas.webhooks import WebhookStatus
 
 __all__ = [
     "JOB_ID_PATTERN",
@@ -73,6 +74,15 @@ class Job(Frozen):
     started_at: float | None = Field(default=None, description="Unix time of the last claim, s.")
     finished_at: float | None = Field(default=None, description="Unix time, s.")
     artifacts: list[str] = Field(description="Names of downloadable artifacts.")
+    eta_s: float | None = Field(
+        default=None,
+        ge=0.0,
+        description="Estimated seconds to completion of a running job (elapsed time scaled "
+        "by the remaining fraction); null when queued, finished or before the first report.",
+    )
+    webhook: WebhookStatus | None = Field(
+        default=None, description="Delivery of the `job.completed` event; null without webhook_url."
+    )
 
 
 class JobPage(Frozen):

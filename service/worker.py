@@ -1,5 +1,7 @@
 """The worker: claims jobs from the store under a lease, runs them, finishes them once.
 
+A sweeper thread puts jobs whose lease expired (their worker died) back in the queue every
+``sweep_interval_s``, so another worker takes them within ``lease_s + sweep_interval_s``.
 A heartbeat thread renews the lease (and writes the latest progress) every
 ``min(lease_s / 3, 0.5)`` s; it flags the job when a cancel is requested or the lease is
 lost, and the job stops at its next progress report. Results and artifacts are written
@@ -18,7 +20,7 @@ import traceback
 import uuid
 from typing import Any
 
-from api_schemas.jobs import JobState
+from api_schemas.jobs import Job, JobState
 from service.errors import JobCancelled
 from service.jobs.context import JobContext
 from service.jobs.registry import job_kinds
@@ -28,13 +30,24 @@ from service.store import JobRecord, JobStore
 from service.views import completed_event_payload, job_model
 from service.webhooks import WebhookSender
 
-__all__ = ["Worker", "default_worker_id"]
+__all__ = ["Worker", "default_worker_id", "sweep_leases"]
 
 log = logging.getLogger("thermoplan.worker")
 
 
 def default_worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:6]}"
+
+
+def sweep_leases(store: JobStore, settings: Settings, stop: threading.Event) -> None:
+    """Requeue jobs of dead workers every ``sweep_interval_s`` until ``stop`` is set."""
+    while not stop.wait(settings.sweep_interval_s):
+        try:
+            n = store.requeue_expired(settings.max_attempts)
+            if n:
+                log.warning("requeued jobs whose lease expired", extra={"jobs": n})
+        except Exception:  # a restarting database must not end the sweeper
+            log.exception("lease sweep failed; retrying")
 
 
 class Worker:
@@ -54,7 +67,17 @@ class Worker:
                 target=self.webhooks.loop, args=(self.stop,), name="webhooks", daemon=True
             )
             sender.start()
-        log.info("worker started", extra={"worker_id": self.worker_id})
+        sweeper = threading.Thread(
+            target=sweep_leases,
+            args=(self.store, self.settings, self.stop),
+            name="lease-sweeper",
+            daemon=True,
+        )
+        sweeper.start()
+        log.info(
+            "worker started",
+            extra={"worker_id": self.worker_id, "data_dir": str(self.settings.data_dir)},
+        )
         while not self.stop.is_set():
             try:
                 if not self.run_once():
@@ -64,6 +87,7 @@ class Worker:
                 self.stop.wait(1.0)
         if sender is not None:
             sender.join(timeout=5)
+        sweeper.join(timeout=5)
 
     def run_once(self) -> bool:
         """Claim and run one job; False when none was waiting."""
@@ -120,8 +144,10 @@ class Worker:
         artifacts = tuple(ctx.artifacts) if state == "succeeded" else ()
         payload = None
         if rec.webhook_url:
-            final = job_model(rec).model_copy(
-                update={
+            # validated again, so the event carries the kind's typed result
+            final = Job.model_validate(
+                {
+                    **job_model(rec).model_dump(),
                     "state": JobState(state),
                     "done": True,
                     "result": result,

@@ -6,7 +6,7 @@ import hashlib
 import tempfile
 import time
 from pathlib import Path as FsPath
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, File, Form, Path, Query, Request, Response, UploadFile
 
@@ -14,6 +14,7 @@ from api_schemas.resources import ThermogramModel, ThermogramPage
 from service.auth import require
 from service.problems import ApiError
 from service.routers.common import (
+    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
     not_found,
     problems,
@@ -28,6 +29,15 @@ __all__ = ["router"]
 
 router = APIRouter(prefix="/v1/thermograms", tags=["thermograms"])
 EXTENSIONS = ("h5", "hdf5", "npy", "npz", "tif", "tiff", "mat")
+_FORMATS = {
+    "h5": "HDF5 file",
+    "hdf5": "HDF5 file",
+    "npy": "NumPy .npy array",
+    "npz": "NumPy .npz archive",
+    "tif": "multi-page TIFF",
+    "tiff": "multi-page TIFF",
+    "mat": "MATLAB .mat file",
+}
 _HDR = {"schema": {"type": "string"}}
 
 
@@ -41,6 +51,22 @@ def _bad_file(msg: str) -> ApiError:
     )
 
 
+def sniff_thermogram(data: bytes) -> str | None:
+    """The file type from the first bytes (HDF5, NPY, NPZ, TIFF, MAT v5), or None."""
+    head = data[:128]
+    if head.startswith(b"\x89HDF\r\n\x1a\n"):
+        return "h5"
+    if head.startswith(b"\x93NUMPY"):
+        return "npy"
+    if head.startswith(b"PK\x03\x04"):
+        return "npz"
+    if head[:4] in (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+"):
+        return "tif"
+    if head.startswith(b"MATLAB 5.0 MAT-file"):
+        return "mat"
+    return None
+
+
 def _inspect(data: bytes, ext: str) -> Thermogram:
     with tempfile.TemporaryDirectory() as tmp:
         path = FsPath(tmp) / f"upload.{ext}"
@@ -49,8 +75,11 @@ def _inspect(data: bytes, ext: str) -> Thermogram:
             return read_thermogram(path)
         except ThermalError as exc:
             raise _bad_file(str(exc)) from exc
-        except (OSError, ValueError, KeyError) as exc:
-            raise _bad_file(f"cannot read the .{ext} file ({type(exc).__name__}: {exc})") from exc
+        except Exception as exc:  # h5py, numpy, tifffile, scipy.io: their text means nothing here
+            raise _bad_file(
+                f"cannot read the .{ext} file: it is not a valid {_FORMATS[ext]} holding "
+                "frames (n, h, w) with times or a frame rate"
+            ) from exc
 
 
 @router.post(
@@ -69,16 +98,22 @@ def upload_thermogram(
     request: Request,
     file: Annotated[UploadFile, File(description="Frames (n, h, w) with times or frame rate.")],
     name: Annotated[str | None, Form(min_length=1, max_length=200)] = None,
+    file_type: Annotated[
+        Literal["h5", "hdf5", "npy", "npz", "tif", "tiff", "mat"] | None,
+        Form(description="Format; else the file name's extension, else the content's magic."),
+    ] = None,
     _key: str | None = Depends(IdempotencyKey),
     _p: Any = Depends(require("write")),
 ) -> Response:
     st = state(request)
     data = file.file.read()
     filename = file.filename or "thermogram"
-    ext = FsPath(filename).suffix.lower().lstrip(".")
-    if ext not in EXTENSIONS:
+    suffix = FsPath(filename).suffix.lower().lstrip(".")
+    ext = file_type or (suffix if suffix in EXTENSIONS else sniff_thermogram(data))
+    if ext is None:
         raise _bad_file(
-            f"file name {filename!r} must end in one of {['.' + e for e in EXTENSIONS]}"
+            f"cannot tell the format of {filename!r}: give file_type, a file name ending in "
+            f"one of {['.' + e for e in EXTENSIONS]}, or an HDF5/NPY/NPZ/TIFF/MAT v5 file"
         )
     digest = hashlib.sha256(data).hexdigest()
     rec = st.store.get_resource("thermogram", digest)
@@ -120,7 +155,14 @@ def upload_thermogram(
 def list_thermograms(
     request: Request,
     page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-    page_token: Annotated[str | None, Query(max_length=512)] = None,
+    page_token: Annotated[
+        str | None,
+        Query(
+            max_length=18,
+            pattern=PAGE_TOKEN_PATTERN,
+            description="next_page_token of the previous page.",
+        ),
+    ] = None,
     _p: Any = Depends(require("read")),
 ) -> ThermogramPage:
     bodies, token = resource_page(request, "thermogram", page_size, page_token)

@@ -27,6 +27,7 @@ __all__ = [
     "ResourceRecord",
     "call_store",
     "open_store",
+    "redact_url",
 ]
 
 
@@ -34,16 +35,27 @@ T = TypeVar("T")
 
 
 async def call_store(store: Any, fn: Callable[..., T], *args: Any) -> T:
-    """Run a store call from async code: inline for SQLite, in a worker thread otherwise.
+    """Run a store call from async code: SQLite reads inline, anything else in a thread.
 
-    SQLite calls take tens of microseconds (a local file, WAL readers never wait), less than
-    a thread hop; PostgreSQL calls wait on the network and must not block the event loop.
+    SQLite reads take tens of microseconds (a local file; WAL readers never wait), less than
+    a thread hop. A write may wait for the database lock held by a worker process (SQLite's
+    busy handler sleeps in steps of up to 100 ms), and PostgreSQL calls wait on the network:
+    inline, either would stall every request of the process behind it.
     """
-    if getattr(store, "inline_calls", False):
+    if getattr(fn, "__name__", "") in getattr(store, "inline_reads", ()):
         return fn(*args)
     import anyio.to_thread
 
     return await anyio.to_thread.run_sync(fn, *args)
+
+
+def redact_url(url: str) -> str:
+    """``url`` with its password replaced by ``***`` (for start-up lines and logs)."""
+    head, sep, tail = url.rpartition("@")
+    if not sep:
+        return url
+    scheme, _, cred = head.partition("://")
+    return f"{scheme}://{cred.split(':', 1)[0]}:***@{tail}"
 
 
 def open_store(url: str, *, migrate: bool = True) -> JobStore:

@@ -23,7 +23,11 @@ class SqliteJobStore(SqlJobStore):
         "BLOB": "BLOB",
     }
     _begin_write = "BEGIN IMMEDIATE"
-    inline_calls = True  # see service.store.call_store
+    # Pure reads, cheap enough to run on the event loop (see service.store.call_store);
+    # ``authenticate`` reads one key row.
+    inline_reads: ClassVar[frozenset[str]] = frozenset(
+        {"get_job", "get_resource", "get_key", "list_jobs", "authenticate", "artifacts"}
+    )
     _begin_read = "BEGIN"
 
     def __init__(self, url: str) -> None:
@@ -45,6 +49,9 @@ class SqliteJobStore(SqlJobStore):
             return
         with self._write_lock, super()._tx(True) as cur:
             yield cur
+
+    def _columns(self, cur: Any, table: str) -> set[str]:
+        return {str(r[1]) for r in self._x(cur, f"PRAGMA table_info({table})").fetchall()}
 
     def _connect(self) -> Any:
         # isolation_level=None: we issue BEGIN ourselves; check_same_thread off because one

@@ -21,11 +21,24 @@ from service.settings import Settings
 from service.worker import Worker
 
 REPO = Path(__file__).resolve().parents[2]
+# The load shedder answers 429 when the event loop lags 50 ms; on a shared CI machine that
+# happens at random, so the tests (and the servers they start) allow a minute, except
+# where a test sets its own value.
+os.environ.setdefault("THERMOPLAN_MAX_LOOP_LAG_S", "60")
 
 
 @pytest.fixture
 def settings(tmp_path: Path) -> Settings:
-    return Settings(data_dir=tmp_path / "data", allow_anonymous=True, lease_s=2.0)
+    # Rate limits out of the way (one client makes every request); test_service_backpressure
+    # sets its own. 127.0.0.0/8 allow-listed: the webhook receivers are local threads.
+    return Settings(
+        data_dir=tmp_path / "data",
+        allow_anonymous=True,
+        lease_s=2.0,
+        rate_limit_per_s=1e6,
+        rate_limit_burst=10**6,
+        webhook_allow_networks=["127.0.0.0/8"],
+    )
 
 
 @pytest.fixture
@@ -75,6 +88,9 @@ class LiveStack:
             "THERMOPLAN_LEASE_S": "1.5",
             "THERMOPLAN_POLL_INTERVAL_S": "0.05",
             "THERMOPLAN_WEBHOOK_BACKOFF_S": "0.2",
+            "THERMOPLAN_RATE_LIMIT_PER_S": "1000000",
+            "THERMOPLAN_RATE_LIMIT_BURST": "1000000",
+            "THERMOPLAN_WEBHOOK_ALLOW_NETWORKS": '["127.0.0.0/8"]',
             **(env or {}),
         }
         self.procs: list[subprocess.Popen[bytes]] = []
@@ -92,8 +108,10 @@ class LiveStack:
         self.procs.append(proc)
         return proc
 
-    def start_server(self, timeout_s: float = 30.0) -> subprocess.Popen[bytes]:
-        self.server = self._spawn("serve", "--host", "127.0.0.1", "--port", str(self.port))
+    def start_server(self, timeout_s: float = 30.0, workers: int = 1) -> subprocess.Popen[bytes]:
+        self.server = self._spawn(
+            "serve", "--host", "127.0.0.1", "--port", str(self.port), "--workers", str(workers)
+        )
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.server.poll() is not None:
