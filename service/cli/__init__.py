@@ -24,6 +24,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "service.cli.analyse",
     "service.cli.coverage",
     "service.cli.simulate",
+    "service.cli.rsi_sim",
+    "service.cli.execute",
 )
 
 
