@@ -113,6 +113,7 @@ class RsiStreamer:
         self._t0 = t_recv
         self._q0 = q_ctrl.copy()
         self._cmd = q_ctrl.copy()
+        self._sent = q_ctrl.copy()
         self._ipoc, self._delay, self._recv = pkt.ipoc, pkt.delay, t_recv
         self._k = 0.0
         self._rate = 1.0
@@ -172,10 +173,12 @@ class RsiStreamer:
             return None
         self._malformed_run = 0
         first = self.state == _WAITING
+        missing = 0
         if first:
             self._start(pkt, t_recv)
             paused = True  # the first answer holds still: the clock starts with the second
         else:
+            missing = max(0, (pkt.ipoc - self._ipoc) // self.options.cycle_ms - 1)
             paused = (
                 pkt.ipoc - self._ipoc != self.options.cycle_ms
                 or t_recv - self._recv > self.options.late_factor * self.dt
@@ -184,20 +187,27 @@ class RsiStreamer:
         self._ipoc, self._delay, self._recv = pkt.ipoc, pkt.delay, t_recv
         if self.state == _RUNNING and self._cancel():
             self._stop("cancelled", t_recv, ramp=True)
-        self.paused_cycles += paused and not first and self.state in (_RUNNING, _STOPPING)
+        if not first and self.state in (_RUNNING, _STOPPING):
+            # cycles the plan clock stood still: this one and those whose packets never came
+            self.paused_cycles += missing + paused
         self._advance(paused, t_recv)
-        step = self._step()
+        self._step()
         k = int(self._k)
         self._fire(k, pkt, t_recv)
         if self._camera[k] and self._open_vp >= 0:
             off = float(np.max(np.abs(pkt.aipos_rad - self._windows[self._open_vp])))
             self._vp_err[self._open_vp] = max(self._vp_err.get(self._open_vp, 0.0), off)
-        ak = self._cmd - self._q0 if self.options.mode == "absolute" else step
+        if self.options.mode == "absolute":
+            ak = self._cmd - self._q0
+        else:  # the step still owed after the 1e-6 deg rounding of the earlier answers
+            ak = np.radians(np.round(np.degrees(self._cmd - self._sent), 6))
+            self._sent = self._sent + ak
         out = self.options.outputs
         outputs: dict[str, dict[str, str]] = {}
         if out.enabled:
-            outputs[out.tag] = {out.lamp: "1" if self._lamp[k] else "0",
-                                out.camera: "1" if self._camera[k] else "0"}  # fmt: skip
+            live = self._stop_wall is None  # after a stop lamp and camera are off
+            outputs[out.tag] = {out.lamp: "1" if live and self._lamp[k] else "0",
+                                out.camera: "1" if live and self._camera[k] else "0"}  # fmt: skip
         if self.state == _DONE:
             outputs[""] = {self.options.finish_tag: "1"}
         self.log.rows.append(
@@ -239,6 +249,9 @@ class RsiStreamer:
             self.state = _STOPPING if ramp else _HOLDING
             self._hold = 0
         q = tuple(self.log.rows[-1][14:20]) if self.log.rows else (math.nan,) * 6
+        if self._open_vp >= 0:  # a capture in progress is cut short (and no new one starts)
+            self._emit("capture_stopped", self._open_vp, t, q, "interrupted")
+            self._open_vp = -1
         self._emit("stopped", -1, t, q, reason)
 
     def _advance(self, paused: bool, t: float) -> None:
@@ -282,6 +295,8 @@ class RsiStreamer:
     # -- events ---------------------------------------------------------------------------
     def _fire(self, k: int, pkt: RobPacket, t: float) -> None:
         sched = self._schedule
+        if self._stop_wall is not None:
+            return
         while self._next_event < len(sched) and sched[self._next_event][0] <= k:
             _, _, kind, index = sched[self._next_event]
             self._next_event += 1

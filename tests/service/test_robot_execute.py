@@ -1,0 +1,174 @@
+"""``thermoplan execute`` against ``thermoplan rsi-sim`` over loopback UDP, and the CLI edges."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from api_schemas.kinds.execute import RsiOptionsModel
+from api_schemas.motion import DwellModel, LegModel, MotionOptionsModel, MotionPlanModel
+from planning.robot import load_robot
+from service.cli import app
+from service.robot.plan_io import load_plan, plan_trajectory
+from service.robot.rsi import RsiAdapter
+
+ROBOT = load_robot("kr16_2")
+LIM = ROBOT.limits
+HOME = np.asarray(ROBOT.home)
+V = [HOME + [0.4, 0.25, -0.2, 0.3, 0.2, 0.8], HOME + [-0.3, 0.1, 0.1, -0.4, -0.3, -0.6]]
+DWELL = DwellModel(cold_frames_s=0.2, pulse_s=0.3, cooling_s=0.4, settle_s=0.1)
+
+
+def plan_model() -> MotionPlanModel:
+    """home -> viewpoint 3 (with a via point) -> viewpoint 5 -> home."""
+    ways = [[HOME, HOME + [0.2, 0.25, 0, 0, 0, 0.4], V[0]], [V[0], V[1]], [V[1], HOME]]
+    ends = [(-1, 3), (3, 5), (5, -1)]
+    legs = [
+        LegModel(index=i, from_viewpoint=a, to_viewpoint=b, method="straight_line",
+                 waypoints_rad=[list(map(float, q)) for q in w], length_rad=1.0,
+                 planning_time_s=0.0, validity_checks=0, duration_s=1.0,
+                 segment_durations_s=[1.0] * (len(w) - 1), pass_through=[False] * (len(w) - 2))
+        for i, (w, (a, b)) in enumerate(zip(ways, ends, strict=True))
+    ]  # fmt: skip
+    return MotionPlanModel(
+        cycle_time_s=0, motion_time_s=0, dwell_time_s=0, dwell=DWELL, n_viewpoints=6,
+        order=[3, 5], branch_index=[0, 0], home_rad=list(map(float, HOME)),
+        viewpoint_q_rad=[list(map(float, v)) for v in V], legs=legs, segment_durations_s=[],
+        segment_kinds=[], failures=[], sequence_cost_s=0.0, speed_override=1.0,
+        sample_periods_s=[0.004, 0.012], stats={},
+        options=MotionOptionsModel(dwell=DWELL),
+    )  # fmt: skip
+
+
+@pytest.fixture
+def plan_json(tmp_path: Path) -> Path:
+    p = tmp_path / "plan.json"
+    p.write_text(plan_model().model_dump_json())
+    return p
+
+
+def test_plan_retiming_reaches_every_viewpoint_and_scales_dwells() -> None:
+    traj, trig = plan_trajectory(plan_model(), LIM)
+    assert [w.viewpoint for w in trig.windows] == [3, 5]
+    for w, v in zip(trig.windows, V, strict=True):
+        np.testing.assert_allclose(w.q_rad, v, atol=1e-12)
+        assert w.capture_stop_s - w.arrive_s == pytest.approx(1.0)
+        assert w.lamp_on_s - w.capture_start_s == pytest.approx(0.2)
+    short, trig2 = plan_trajectory(plan_model(), LIM, legs=(0, 1), dwell_scale=0.5)
+    assert [w.viewpoint for w in trig2.windows] == [3]
+    assert trig2.windows[0].capture_stop_s - trig2.windows[0].arrive_s == pytest.approx(0.5)
+    np.testing.assert_allclose(short.q_end, V[0], atol=1e-12)
+
+
+def _serve(cycle_ms: int, plan: Path) -> tuple[threading.Thread, dict[str, object], int]:
+    traj, trig = load_plan(plan, LIM, dwell_scale=0.5)
+    ready = threading.Event()
+    out: dict[str, object] = {}
+
+    def bound(addr: tuple[str, int]) -> None:
+        out["port"] = addr[1]
+        ready.set()
+
+    adapter = RsiAdapter(LIM, RsiOptionsModel(cycle_ms=cycle_ms), ("127.0.0.1", 0), bound)  # type: ignore[arg-type]
+
+    def run() -> None:
+        try:
+            out["report"] = adapter.execute(traj, trig)
+        except Exception as err:  # reported by the test below
+            out["error"] = err
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    assert ready.wait(10)
+    return th, out, int(out["port"])  # type: ignore[call-overload]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("drop", [None, "4@60"])
+def test_loopback_round_trip_with_the_simulator_process(
+    plan_json: Path, tmp_path: Path, drop: str | None
+) -> None:
+    th, out, port = _serve(12, plan_json)
+    log = tmp_path / "sim.csv"
+    cmd = [sys.executable, "-m", "service.cli", "rsi-sim", "--target", f"127.0.0.1:{port}",
+           "--cycle-ms", "12", "--log", str(log), "--max-late", "400"]  # fmt: skip
+    if drop:
+        cmd += ["--drop", drop]
+    sim = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    th.join(30)
+    assert sim.returncode == 0, sim.stderr
+    assert "error" not in out, out.get("error")
+    report = out["report"]
+    assert report.completed  # type: ignore[attr-defined]
+    summary = json.loads(sim.stdout.strip().splitlines()[-1])
+    assert summary["finished"]
+    data = np.loadtxt(log, delimiter=",", skiprows=1)
+    q, late, camera = data[:, 1:7], data[:, 8], data[:, 11]
+    # every accepted answer echoed its cycle's IPOC (the simulator discards any other)
+    assert int((late == 0).sum()) + int(late.sum()) == len(data)
+    # per-cycle steps within the velocity limit
+    assert np.all(np.abs(np.diff(q, axis=0)).max(axis=0) <= LIM.velocity * 0.012 * (1 + 1e-9))
+    # at every viewpoint, while the camera records, the robot stands at the planned joints
+    for v in V:
+        near = np.max(np.abs(q - v), axis=1) < np.radians(0.01)
+        assert np.any(near & (camera == 1))
+    rec = q[camera == 1]
+    err = np.minimum(*(np.max(np.abs(rec - v), axis=1) for v in V))
+    assert err.max() < np.radians(0.01)
+    if drop:
+        assert report.paused_cycles >= 4  # type: ignore[attr-defined]
+    np.testing.assert_allclose(q[-1], HOME, atol=1e-7)
+
+
+runner = CliRunner()
+
+
+def test_execute_cli_on_the_simulator(plan_json: Path, tmp_path: Path) -> None:
+    log = tmp_path / "exec.csv"
+    res = runner.invoke(app, ["execute", str(plan_json), "--adapter", "sim", "--cycle-ms",
+                              "4", "--log", str(log), "--dwell-scale", "0.2", "--quiet"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert summary["completed"] and summary["viewpoints"] == 2
+    assert summary["max_viewpoint_error_deg"] < 0.01
+    head = log.read_text().splitlines()[0]
+    assert head.startswith("recv_s,send_s,ipoc,delay,plan_t_s")
+
+
+def test_execute_cli_refuses_an_out_of_limit_csv_with_one_line(tmp_path: Path) -> None:
+    csv = tmp_path / "fast.csv"
+    rows = ["t_s," + ",".join(f"q{i + 1}_rad" for i in range(6))]
+    for k in range(3):
+        q = HOME + [0.3 * k, 0, 0, 0, 0, 0]
+        rows.append(",".join(str(x) for x in [0.05 * k, *q]))
+    csv.write_text("\n".join(rows) + "\n")
+    res = runner.invoke(app, ["execute", str(csv), "--adapter", "sim", "--quiet"])
+    assert res.exit_code == 1
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "velocity limit" in lines[0] and "nothing was sent" in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("args", "flag"),
+    [(["--cycle-ms", "8"], "--cycle-ms"), (["--adapter", "ros"], "--adapter"),
+     (["--legs", "1-2"], "--legs"), (["--legs", "2:9"], "--legs"),
+     (["--bind", "nohost"], "--bind")],
+)  # fmt: skip
+def test_execute_cli_bad_flags_exit_2(plan_json: Path, args: list[str], flag: str) -> None:
+    res = runner.invoke(app, ["execute", str(plan_json), "--quiet", *args])
+    assert res.exit_code == 2, res.output
+    assert flag in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_rsi_sim_cli_bad_flags_exit_2() -> None:
+    for args, flag in ((["--drop", "3"], "--drop"), (["--start-deg", "1,2"], "--start-deg"),
+                       (["--target", "x"], "--target")):  # fmt: skip
+        res = runner.invoke(app, ["rsi-sim", *args])
+        assert res.exit_code == 2 and flag in res.stderr
