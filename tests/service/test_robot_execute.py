@@ -22,13 +22,16 @@ from service.robot.rsi import RsiAdapter
 ROBOT = load_robot("kr16_2")
 LIM = ROBOT.limits
 HOME = np.asarray(ROBOT.home)
-V = [HOME + [0.4, 0.25, -0.2, 0.3, 0.2, 0.8], HOME + [-0.3, 0.1, 0.1, -0.4, -0.3, -0.6]]
+V = [
+    HOME + np.array([0.4, 0.25, -0.2, 0.3, 0.2, 0.8]),
+    HOME + np.array([-0.3, 0.1, 0.1, -0.4, -0.3, -0.6]),
+]
 DWELL = DwellModel(cold_frames_s=0.2, pulse_s=0.3, cooling_s=0.4, settle_s=0.1)
 
 
 def plan_model() -> MotionPlanModel:
     """home -> viewpoint 3 (with a via point) -> viewpoint 5 -> home."""
-    ways = [[HOME, HOME + [0.2, 0.25, 0, 0, 0, 0.4], V[0]], [V[0], V[1]], [V[1], HOME]]
+    ways = [[HOME, HOME + np.array([0.2, 0.25, 0, 0, 0, 0.4]), V[0]], [V[0], V[1]], [V[1], HOME]]
     ends = [(-1, 3), (3, 5), (5, -1)]
     legs = [
         LegModel(index=i, from_viewpoint=a, to_viewpoint=b, method="straight_line",
@@ -55,7 +58,7 @@ def plan_json(tmp_path: Path) -> Path:
 
 
 def test_plan_retiming_reaches_every_viewpoint_and_scales_dwells() -> None:
-    traj, trig = plan_trajectory(plan_model(), LIM)
+    _, trig = plan_trajectory(plan_model(), LIM)
     assert [w.viewpoint for w in trig.windows] == [3, 5]
     for w, v in zip(trig.windows, V, strict=True):
         np.testing.assert_allclose(w.q_rad, v, atol=1e-12)
@@ -146,7 +149,7 @@ def test_execute_cli_refuses_an_out_of_limit_csv_with_one_line(tmp_path: Path) -
     csv = tmp_path / "fast.csv"
     rows = ["t_s," + ",".join(f"q{i + 1}_rad" for i in range(6))]
     for k in range(3):
-        q = HOME + [0.3 * k, 0, 0, 0, 0, 0]
+        q = HOME + np.array([0.3 * k, 0, 0, 0, 0, 0])
         rows.append(",".join(str(x) for x in [0.05 * k, *q]))
     csv.write_text("\n".join(rows) + "\n")
     res = runner.invoke(app, ["execute", str(csv), "--adapter", "sim", "--quiet"])

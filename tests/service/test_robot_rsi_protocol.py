@@ -73,15 +73,15 @@ def test_rob_round_trip() -> None:
         (
             b'<Rob><AIPos A1="nan" A2="2" A3="3" A4="4" A5="5" A6="6"/><IPOC>1</IPOC></Rob>',
             "not finite",
-        ),  # fmt: skip
+        ),
         (
             b'<Rob><AIPos A1="x" A2="2" A3="3" A4="4" A5="5" A6="6"/><IPOC>1</IPOC></Rob>',
             "not a number",
-        ),  # fmt: skip
+        ),
         (
             b'<Rob><AIPos A1="1" A2="2" A3="3" A4="4" A5="5" A6="6"/><IPOC>a</IPOC></Rob>',
             "not an integer",
-        ),  # fmt: skip
+        ),
         (b'<Rob><AIPos A1="1" A2="2" A3="3" A4="4" A5="5" A6="6"/></Rob>', "<IPOC> missing"),
         (b'<!DOCTYPE r [<!ENTITY a "aaaa">]><Rob>&a;</Rob>', "DTD"),
         (b"<Rob>" + b" " * 5000 + b"</Rob>", "exceeds"),

@@ -23,9 +23,9 @@ DWELL = DwellSpec(0.1, 0.2, 0.3, 0.05)
 
 def _plan() -> tuple[Trajectory, Triggers]:
     """home -> viewpoint 4 (via a bend) -> viewpoint 9 -> home, with dwells."""
-    v4 = HOME + [0.5, 0.3, -0.2, 0.4, 0.2, 1.0]
-    v9 = HOME + [-0.3, 0.1, 0.1, -0.5, -0.3, -0.8]
-    legs = [np.array([HOME, HOME + [0.25, 0.3, 0, 0, 0, 0.5], v4]), np.array([v4, v9]),
+    v4 = HOME + np.array([0.5, 0.3, -0.2, 0.4, 0.2, 1.0])
+    v9 = HOME + np.array([-0.3, 0.1, 0.1, -0.5, -0.3, -0.8])
+    legs = [np.array([HOME, HOME + np.array([0.25, 0.3, 0, 0, 0, 0.5]), v4]), np.array([v4, v9]),
             np.array([v9, HOME])]  # fmt: skip
     traj = time_parameterise(legs, LIM, dwell=DWELL)
     return traj, triggers_for(traj, [4, 9], DWELL)
@@ -184,7 +184,9 @@ def test_out_of_limit_trajectories_are_refused_before_anything_is_sent() -> None
     far = np.array(LIM.upper) + 0.05
     far[1:] = HOME[1:]
     out = time_parameterise([np.array([HOME, HOME])], LIM)
-    fast = SampledTrajectory(np.array([0.0, 0.1]), np.array([HOME, HOME + [0.5, 0, 0, 0, 0, 0]]))
+    fast = SampledTrajectory(
+        np.array([0.0, 0.1]), np.array([HOME, HOME + np.array([0.5, 0, 0, 0, 0, 0])])
+    )
     t = np.linspace(0, 1, 101)
     jerky = SampledTrajectory(
         t, HOME + np.outer(np.where(t > 0.5, t - 0.5, 0), [2.0, 0, 0, 0, 0, 0])
