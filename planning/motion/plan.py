@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from planning.errors import MotionError
+from planning.export.trajectory import trajectory_csv, write_trajectory_csv
 from planning.motion.path import JointPath
 from planning.motion.plan_options import MotionPlanOptions
 from planning.motion.transition import plan_transition
@@ -79,20 +80,11 @@ class MotionPlan:
 
     def samples_csv(self, dt: float = 0.012) -> str:
         """CSV text ``t_s, q1_rad..qn_rad, qd1_rad_s..qdn_rad_s`` every ``dt`` seconds."""
-        t, q, qd, _ = self.sample(dt)
-        n = q.shape[1]
-        head = ",".join(
-            ["t_s", *(f"q{i + 1}_rad" for i in range(n)), *(f"qd{i + 1}_rad_s" for i in range(n))]
-        )
-        rows = np.column_stack([t, q, qd])
-        body = "\n".join(",".join(f"{x:.9g}" for x in row) for row in rows)
-        return head + "\n" + body + "\n"
+        return trajectory_csv(self.trajectory, dt)
 
     def write_csv(self, path: Any, dt: float = 0.012) -> None:
         """Write ``samples_csv(dt)`` to ``path``."""
-        from pathlib import Path
-
-        Path(path).write_text(self.samples_csv(dt))
+        write_trajectory_csv(path, self.trajectory, dt)
 
     def to_schema(self) -> Any:
         """``api_schemas.motion.MotionPlanModel`` (no per-cycle samples; see ``samples_csv``)."""
