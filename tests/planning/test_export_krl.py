@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import re
@@ -43,7 +44,7 @@ def demo_plan(n_viewpoints: int = 2) -> MotionPlan:
     vps = [HOME + rng.uniform(-0.4, 0.4, 6) for _ in range(n_viewpoints)]
     ways = [np.array([HOME, HOME + np.array([0.2, 0.1, 0, 0, 0, 0.3]),
                       HOME + np.array([0.3, 0.2, -0.1, 0.1, 0, 0.5]), vps[0]])]  # fmt: skip
-    ways += [np.array([a, b]) for a, b in zip(vps[:-1], vps[1:], strict=True)]
+    ways += [np.array([a, b]) for a, b in itertools.pairwise(vps)]
     ways.append(np.array([vps[-1], HOME]))
     ends = [-1, *range(10, 10 + n_viewpoints), -1]
     legs = tuple(Leg(i, ends[i], ends[i + 1], JointPath(w, _stats())) for i, w in enumerate(ways))
@@ -110,7 +111,7 @@ def test_program_structure_and_values() -> None:
     ]
     for leg, pct in zip(PLAN.legs, vel, strict=True):
         t = np.arange(0, PLAN.trajectory.duration_s, 1e-3)
-        q, qd, _, _ = PLAN.trajectory.evaluate(t)
+        _, qd, _, _ = PLAN.trajectory.evaluate(t)
         segs = PLAN.trajectory.segments
         starts = PLAN.trajectory.start_times_s
         mask = np.zeros(t.size, dtype=bool)
