@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -46,6 +47,18 @@ class Settings(BaseSettings):
     dask_address: str = Field(default="")
     # Validated keys are cached this long, s: a revoked key stops working within this time.
     key_cache_s: float = Field(default=30.0, ge=0.0)
+    # Robot execution (``execute`` jobs): the in-process simulator unless a robot is wired up.
+    robot_adapter: Literal["sim", "rsi"] = Field(
+        default="sim", description="sim (digital twin) or rsi (KUKA RSI over UDP)."
+    )
+    # KUKA's RSI examples send to port 49152; all interfaces so the controller's LAN reaches it.
+    rsi_bind: str = Field(
+        default="0.0.0.0:49152",
+        pattern=r"^[^:]+:[0-9]{1,5}$",
+        description="HOST:PORT the RSI server listens on.",
+    )
+    # 12 ms works on every KR C4 / KR C2 RSI set-up; 4 ms needs the fast IPO mode.
+    rsi_cycle_ms: Literal[4, 12] = Field(default=12)
 
     def resolved_database_url(self) -> str:
         """The configured URL, or the default SQLite file in the data directory."""

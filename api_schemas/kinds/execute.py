@@ -144,7 +144,10 @@ class ExecuteResultModel(Frozen):
 
     kind: Literal["execute"] = "execute"
     adapter: str = Field(description="sim or rsi.")
-    completed: bool = Field(description="The whole trajectory was streamed and held.")
+    completed: bool = Field(
+        description="The whole trajectory was streamed and held; false after a safety stop "
+        "(see stop_reason and the execution_log.csv artifact)."
+    )
     stop_reason: str = Field(description='"completed", "cancelled" or the safety stop reason.')
     cycle_ms: int
     n_packets: int = Field(description="Packets answered.")

@@ -1,0 +1,150 @@
+"""``execute``: stream a stored motion plan to the configured robot adapter.
+
+The plan is a succeeded ``motion`` job's result or an ``inspection`` job's ``motion`` part
+(read here with ``ctx.store.get_job``). The adapter is ``settings.robot_adapter`` (``sim``:
+the in-process simulator, ``rsi``: the KUKA controller at ``settings.rsi_bind``). Progress is
+reported per viewpoint; a cancel ramps the robot to a halt and holds it (the job ends
+cancelled). A refused plan fails the job (nothing was sent); a safety stop ends it with
+``completed = false`` and the stop reason, keeping the per-packet log as the artifact
+``execution_log.csv`` (and ``events.json``).
+
+Digital twin hook: ``run_execute(request, ctx, on_capture=...)`` calls ``on_capture(event,
+window)`` at every capture start and stop (``event.kind`` ``capture_started`` /
+``capture_stopped``, ``event.index`` the viewpoint, ``event.plan_time_s``/``wall_time_s``,
+``event.q_rad`` the actual joints; ``window`` the planned ``CaptureWindow``). It runs inside
+the controller cycle: queue heavy work (thermogram synthesis) rather than doing it there.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from functools import cache
+
+import numpy as np
+
+from api_schemas.kinds.execute import ExecuteEventModel, ExecuteJobRequest, ExecuteResultModel
+from api_schemas.motion import MotionPlanModel
+from planning.robot import Robot, load_robot
+from service.errors import JobCancelled, JobInputError, RobotAdapterError
+from service.jobs.context import JobContext
+from service.jobs.registry import JobKind
+from service.robot.adapters import make_adapter
+from service.robot.execution import CaptureWindow, ExecutionEvent, ExecutionReport, ExecutionStopped
+from service.robot.plan_io import plan_trajectory
+
+__all__ = ["KIND", "CaptureHook", "load_motion_plan", "run", "run_execute"]
+
+CaptureHook = Callable[[ExecutionEvent, CaptureWindow], None]
+
+
+@cache
+def _robot() -> Robot:
+    return load_robot("kr16_2")
+
+
+def load_motion_plan(job_id: str, ctx: JobContext) -> MotionPlanModel:
+    """The motion plan of a succeeded ``motion`` or ``inspection`` job."""
+    rec = ctx.store.get_job(job_id)
+    if rec is None or rec.kind not in ("motion", "inspection"):
+        raise JobInputError(f"motion_job_id: no motion or inspection job {job_id}")
+    if rec.state != "succeeded" or rec.result is None:
+        raise JobInputError(f"motion_job_id: job {job_id} is {rec.state}, not succeeded")
+    body = rec.result["motion"] if rec.kind == "inspection" else rec.result
+    return MotionPlanModel.model_validate(body)
+
+
+def _result(report: ExecutionReport, events: list[ExecutionEvent]) -> ExecuteResultModel:
+    lat = report.log.latencies_s() * 1e3
+    lat = lat if lat.size else np.zeros(1)
+    errs = report.viewpoint_errors_rad
+    return ExecuteResultModel(
+        adapter=report.adapter,
+        completed=report.completed,
+        stop_reason=report.stop_reason,
+        cycle_ms=round(report.cycle_s * 1000),
+        n_packets=len(report.log.rows),
+        paused_cycles=report.paused_cycles,
+        malformed_packets=report.malformed_packets,
+        capped_steps=report.capped_steps,
+        reply_latency_p50_ms=float(np.percentile(lat, 50)),
+        reply_latency_p99_ms=float(np.percentile(lat, 99)),
+        reply_latency_max_ms=float(lat.max()),
+        max_viewpoint_error_deg=float(np.degrees(max(errs.values()))) if errs else 0.0,
+        viewpoints_reached=[e.index for e in events if e.kind == "viewpoint_reached"],
+        events=[
+            ExecuteEventModel(
+                kind=e.kind,
+                index=e.index,
+                plan_time_s=e.plan_time_s,
+                wall_time_s=e.wall_time_s,
+                q_rad=list(e.q_rad),
+                detail=e.detail,
+            )
+            for e in events
+        ],
+    )
+
+
+def run_execute(
+    request: ExecuteJobRequest, ctx: JobContext, on_capture: CaptureHook | None = None
+) -> ExecuteResultModel:
+    """Run an ``execute`` job; ``on_capture`` is the digital-twin hook (module docstring)."""
+    plan = load_motion_plan(request.motion_job_id, ctx)
+    options = request.options
+    if "cycle_ms" not in options.model_fields_set:
+        options = options.model_copy(update={"cycle_ms": ctx.settings.rsi_cycle_ms})
+    limits = _robot().limits
+    legs = (request.legs[0], request.legs[1]) if request.legs is not None else None
+    try:
+        trajectory, triggers = plan_trajectory(plan, limits, legs, request.dwell_scale)
+        adapter = make_adapter(ctx.settings.robot_adapter, limits, options, ctx.settings.rsi_bind)
+    except RobotAdapterError as err:
+        raise JobInputError(str(err)) from None
+    windows = {w.viewpoint: w for w in triggers.windows}
+    total = max(1, len(windows))
+    events: list[ExecutionEvent] = []
+
+    def progress(event: ExecutionEvent) -> None:
+        events.append(event)
+        if on_capture is not None and event.kind in ("capture_started", "capture_stopped"):
+            on_capture(event, windows[event.index])
+        if event.kind in ("viewpoint_reached", "capture_stopped"):
+            done = sum(e.kind == "capture_stopped" for e in events)
+            try:  # cancel is honoured through cancel(): the robot must ramp down, not vanish
+                ctx.progress("execute", done / total, f"{event.kind} {event.index}")
+            except JobCancelled:
+                pass
+
+    ctx.progress("execute", 0.0, f"{adapter.name}: {len(windows)} viewpoints")
+    cancel = lambda: ctx.cancel_event.is_set() or ctx.lost_event.is_set()  # noqa: E731
+    try:
+        report = adapter.execute(trajectory, triggers, progress, cancel)
+    except ExecutionStopped as err:
+        if err.report is None:
+            raise JobInputError(str(err)) from None
+        report = err.report
+    except RobotAdapterError as err:  # refused before anything was sent
+        raise JobInputError(str(err)) from None
+    ctx.add_artifact("execution_log.csv", "text/csv", report.log.to_csv().encode())
+    result = _result(report, events)
+    ctx.add_artifact(
+        "events.json", "application/json", json.dumps(result.model_dump()["events"]).encode()
+    )
+    if report.stop_reason == "cancelled":
+        raise JobCancelled("cancel requested: the robot was ramped to a halt and held")
+    return result
+
+
+def run(request: ExecuteJobRequest, ctx: JobContext) -> ExecuteResultModel:
+    """The job kind's entry point (no digital-twin hook connected)."""
+    return run_execute(request, ctx)
+
+
+KIND = JobKind(
+    name="execute",
+    request_model=ExecuteJobRequest,
+    result_model=ExecuteResultModel,
+    run=run,
+    summary="Stream a motion plan to the robot (KUKA RSI) or its simulator.",
+)
