@@ -2,7 +2,8 @@
 
 Validity runs the compiled broad phase (``planning.cell.kernels``: FK, primitive AABBs,
 covering spheres against boxes, self pairs and the part's conservative distance field) and
-sends only the surviving pairs to python-fcl: floor hits are exact already, then self pairs
+sends only the surviving pairs to python-fcl: floor hits are exact already for boxes and
+cylinders (the link hulls' go to fcl against the floor slab), then self pairs
 and boxes (cheap primitive tests), the part's BVH last (0.1-0.4 ms per query next to the
 27k-triangle bicycle frame, hence the distance-field filter). The clearance margin is realised
 by the inflated robot primitives (``planning.cell.geometry``). ``_candidates`` is the plain
@@ -17,6 +18,7 @@ import fcl
 import numpy as np
 import trimesh
 
+from planning.cell.geometry import Primitive
 from planning.cell.kernels import broad_phase, broad_phase_many
 from planning.cell.spec import CellSpec, default_part_pose
 from planning.cell.world import PartGeometry, World
@@ -74,6 +76,7 @@ class Cell:
         self._R_part, self._t_part = R.copy(), t.copy()
         wv = self._pg.vertices @ R.T + t
         self._part_lo, self._part_hi = wv.min(axis=0), wv.max(axis=0)
+        self._part_points = self._pg.component_points @ R.T + t
         self._lower, self._upper = robot.limits.lower, robot.limits.upper
         # Targets of the box/part broad phase: the spec's boxes, then the part (world AABB).
         self._targets = [*self._w.box_objs, self._part_obj]
@@ -189,25 +192,60 @@ class Cell:
         w = self._w
         floor, ext, slf = masks
         prims = w.prims
-        hits = [(prims[i].name, "floor") for i in floor.nonzero()[0].tolist()]
-        if hits and first:
-            return hits
+        hits = []
+        for i in floor.nonzero()[0].tolist():
+            # the AABB's lowest point is exact for boxes and cylinders; a hull only lies inside
+            # its box: its lowest point is its lowest vertex
+            h = prims[i].hull
+            if h is None or float((h.inflated_vertices @ Wr[i][2]).min()) + Wp[i][2] < w.floor_z:
+                hits.append((prims[i].name, "floor"))
+                if first:
+                    return hits
         for k in slf.nonzero()[0].tolist():
             a, b = w.self_pairs[k]
-            oa = _place(prims[a].inflated, Wr[a], Wp[a])
-            if fcl.collide(oa, _place(prims[b].raw, Wr[b], Wp[b]), _REQ, fcl.CollisionResult()):
+            if self._self_hit(prims[a], prims[b], Wr, Wp, a, b):
                 hits.append((prims[a].name, prims[b].name))
                 if first:
                     return hits
         # Transposed: candidates ordered by target, so the (costly) part BVH comes last.
         es, iis = ext.T.nonzero()
+        part = len(self._targets) - 1
         for e, i in zip(es.tolist(), iis.tolist(), strict=True):
-            o = _place(prims[i].inflated, Wr[i], Wp[i])
-            if fcl.collide(o, self._targets[e], _REQ, fcl.CollisionResult()):
+            if e == part and prims[i].hull is not None:
+                hit = self._hull_hits_part(prims[i], Wr[i], Wp[i])
+            else:
+                o = _place(prims[i].inflated, Wr[i], Wp[i])
+                hit = fcl.collide(o, self._targets[e], _REQ, fcl.CollisionResult())
+            if hit:
                 hits.append((prims[i].name, self._target_names[e]))
                 if first:
                     return hits
         return hits
+
+    def _hull_hits_part(self, p: Primitive, R: np.ndarray, t: np.ndarray) -> bool:
+        """Inflated link hull vs the part: surfaces (BVH vs BVH), or a part component inside."""
+        h = p.hull
+        assert h is not None
+        if fcl.collide(_place(h.inflated_bvh, R, t), self._part_obj, _REQ, fcl.CollisionResult()):
+            return True
+        return _inside(self._part_points, h.inflated_planes, R, t)
+
+    def _self_hit(
+        self, pa: Primitive, pb: Primitive, Wr: np.ndarray, Wp: np.ndarray, a: int, b: int
+    ) -> bool:
+        """Inflated ``pa`` vs raw ``pb``; two hulls by surfaces plus containment."""
+        ha, hb = pa.hull, pb.hull
+        if ha is None or hb is None:
+            oa = _place(pa.inflated, Wr[a], Wp[a])
+            return bool(fcl.collide(oa, _place(pb.raw, Wr[b], Wp[b]), _REQ, fcl.CollisionResult()))
+        oa = _place(ha.inflated_bvh, Wr[a], Wp[a])
+        if fcl.collide(oa, _place(hb.raw_bvh, Wr[b], Wp[b]), _REQ, fcl.CollisionResult()):
+            return True
+        vb = hb.raw_vertices[:1] @ Wr[b].T + Wp[b]
+        va = ha.inflated_vertices[:1] @ Wr[a].T + Wp[a]
+        return _inside(vb, ha.inflated_planes, Wr[a], Wp[a]) or _inside(
+            va, hb.raw_planes, Wr[b], Wp[b]
+        )
 
     # -- queries ----------------------------------------------------------------------------
     def is_valid(self, q: np.ndarray) -> bool:
@@ -301,6 +339,13 @@ class Cell:
             d = float(fcl.distance(a, other, fcl.DistanceRequest(), fcl.DistanceResult()))
             best = min(best, d if d >= 0 else -_penetration(a, other))
         return float(best)
+
+
+def _inside(points: np.ndarray, planes: np.ndarray, R: np.ndarray, t: np.ndarray) -> bool:
+    """True when any of ``points`` (k, 3) world lies inside the convex hull with ``planes``
+    (f, 4) in a shape frame posed at rotation ``R``, origin ``t``."""
+    local = (points - t) @ R
+    return bool(np.any(np.all(local @ planes[:, :3].T + planes[:, 3] <= 0.0, axis=1)))
 
 
 def _penetration(a: Any, b: Any) -> float:

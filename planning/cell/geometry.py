@@ -2,26 +2,33 @@
 
 The clearance margin is realised by *inflated* robot primitives (cylinders and spheres grow
 their radius by the clearance c, boxes grow each half-size by c, cylinders also grow c at each
-end) checked with boolean ``fcl.collide`` against the *raw* environment, part and (for
-self-collision) the other link's raw primitive. An inflated box or cylinder contains the
-Minkowski sum of the raw shape with a ball of radius c, so every configuration accepted keeps
-at least c from everything; near box corners it is conservative by up to (sqrt(3) - 1) c.
+end, convex link hulls move every face plane out by c) checked with boolean ``fcl.collide``
+against the *raw* environment, part and (for self-collision) the other link's raw primitive.
+Each inflated shape contains the Minkowski sum of the raw shape with a ball of radius c, so
+every configuration accepted keeps at least c from everything; near box corners it is
+conservative by up to (sqrt(3) - 1) c. An inflated hull is also cut by the 26 planes of its
+k-DOP moved out by c (the Minkowski sum's exact support in those directions), so sharp hull
+vertices do not push it far out.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import fcl
 import numpy as np
+import trimesh
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from planning.cell.spec import Box
 from planning.errors import CellError
 from planning.robot import Robot
 
-__all__ = ["Primitive", "box_object", "mesh_bvh", "robot_primitives"]
+__all__ = ["HullData", "Primitive", "box_object", "mesh_bvh", "robot_primitives"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,9 +41,30 @@ class Primitive:
     half_extent: np.ndarray  # (3,) m, local half sizes of a box bounding the inflated shape
     raw: Any  # fcl.CollisionObject of the shape
     inflated: Any  # fcl.CollisionObject of the shape grown by the clearance
-    kind: str  # "box" | "cylinder" | "sphere"
+    kind: str  # "box" | "cylinder" | "sphere" | "mesh" (a convex hull)
     spheres: np.ndarray  # (k, 3) m, shape-frame centres of spheres covering the inflated shape
-    sphere_radius: float  # m, their common radius
+    sphere_radii: np.ndarray  # (k,) m, their radii
+    hull: HullData | None = None  # kind "mesh" only
+
+
+@dataclass(frozen=True, eq=False)
+class HullData:
+    """A link hull's faster forms (shape frame). fcl's convex-vs-mesh and convex-vs-convex
+    tests run GJK with a support function over every vertex for each candidate triangle
+    (~1 ms against the part); the hull's surface as a BVH is tested in ~10-50 us, and a
+    vertex-in-hull test covers the only case a surface test misses: one solid entirely
+    inside the other (see ``Cell._hull_hits``).
+
+    ``*_vertices`` (m, 3) m; ``*_planes`` (f, 4): inside where ``planes @ [x, 1] <= 0``;
+    ``*_bvh`` fcl.CollisionObject of the hull's triangles.
+    """
+
+    raw_vertices: np.ndarray
+    raw_planes: np.ndarray
+    raw_bvh: Any
+    inflated_vertices: np.ndarray
+    inflated_planes: np.ndarray
+    inflated_bvh: Any
 
 
 def _geom(kind: str, params: tuple[float, ...], c: float) -> tuple[Any, np.ndarray]:
@@ -89,15 +117,106 @@ def _prim(
         fcl.CollisionObject(inflated, tf),
         kind,
         centres,
-        radius,
+        np.full(len(centres), radius),
     )
+
+
+# Unit directions of the 26-DOP (faces, edges and corners of a cube).
+_KDOP = np.array([d for d in np.ndindex(3, 3, 3) if d != (1, 1, 1)], dtype=np.float64) - 1.0
+_KDOP /= np.linalg.norm(_KDOP, axis=1)[:, None]
+
+
+def _convex(vertices: np.ndarray) -> tuple[Any, ConvexHull]:
+    """fcl.Convex of the convex hull of ``vertices`` (m, 3), and the hull."""
+    hull = ConvexHull(vertices)
+    faces = np.hstack([np.full((len(hull.simplices), 1), 3), hull.simplices]).ravel()
+    points = np.ascontiguousarray(hull.points, dtype=np.float64)
+    return fcl.Convex(points, len(hull.simplices), faces), hull
+
+
+def _chebyshev_centre(planes: np.ndarray) -> np.ndarray:
+    """A point strictly inside {x: A x + b <= 0} (rows [A | b], |A| = 1): the centre of its
+    largest inscribed ball (linear programme)."""
+    A, b = planes[:, :3], planes[:, 3]
+    res = linprog(
+        np.array([0.0, 0.0, 0.0, -1.0]),
+        A_ub=np.column_stack([A, np.linalg.norm(A, axis=1)]),
+        b_ub=-b,
+        bounds=[(None, None)] * 3 + [(0.0, None)],
+    )
+    if not res.success or res.x[3] <= 1e-9:
+        raise CellError("convex hull slab without interior: degenerate collision mesh")
+    return np.asarray(res.x[:3])
+
+
+def _inflate_hull(hull: ConvexHull, c: float) -> np.ndarray:
+    """Vertices (m, 3) of the hull's face planes and 26-DOP planes moved out by ``c``."""
+    eq = hull.equations  # (f, 4): n . x + d <= 0 inside, |n| = 1
+    pts = hull.points[hull.vertices]
+    kdop = np.column_stack([_KDOP, -(pts @ _KDOP.T).max(axis=0)])
+    planes = np.vstack([eq, kdop])
+    planes[:, 3] -= c
+    return HalfspaceIntersection(planes, np.zeros(3)).intersections
+
+
+def _slab_spheres(vertices: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Spheres covering the convex hull of ``vertices`` (about the origin, AABB half sizes
+    ``half``): one per slab along the longest axis, each holding the hull's slab piece."""
+    ax = int(np.argmax(half))
+    thin = max(float(np.delete(half, ax).max()), 1e-3)
+    n = max(1, math.ceil(half[ax] / thin))
+    edges = np.linspace(-half[ax], half[ax], n + 1)
+    hull = ConvexHull(vertices)
+    centres, radii = [], []
+    for lo, hi in itertools.pairwise(edges):
+        cut = np.zeros((2, 4))
+        cut[0, ax], cut[0, 3] = -1.0, lo - 1e-9  # x_ax >= lo
+        cut[1, ax], cut[1, 3] = 1.0, -hi - 1e-9  # x_ax <= hi
+        planes = np.vstack([hull.equations, cut])
+        piece = HalfspaceIntersection(planes, _chebyshev_centre(planes)).intersections
+        centre = 0.5 * (piece.min(axis=0) + piece.max(axis=0))
+        centres.append(centre)
+        radii.append(float(np.linalg.norm(piece - centre, axis=1).max()) + 1e-9)
+    return np.array(centres), np.array(radii)
+
+
+def _mesh_prim(
+    name: str, link: int, T: np.ndarray, path: Any, scale: tuple[float, ...], c: float
+) -> Primitive:
+    """A convex link hull: raw and inflated fcl.Convex, in a frame at its AABB centre."""
+    mesh = trimesh.load_mesh(path)
+    v = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(scale, dtype=np.float64)
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    v = v - centre
+    raw, hull = _convex(v)
+    inflated_v = _inflate_hull(hull, c)
+    inflated, hull_inf = _convex(inflated_v)
+    pts = hull_inf.points[hull_inf.vertices]
+    half = np.maximum(np.abs(pts.min(axis=0)), np.abs(pts.max(axis=0)))
+    centres, radii = _slab_spheres(pts, half)
+    S = np.eye(4)
+    S[:3, 3] = centre
+    Tm = np.asarray(T, dtype=np.float64) @ S
+    tf = fcl.Transform(Tm[:3, :3], Tm[:3, 3])
+    data = HullData(
+        hull.points[hull.vertices], hull.equations,
+        fcl.CollisionObject(mesh_bvh(hull.points, hull.simplices), tf),
+        pts, hull_inf.equations,
+        fcl.CollisionObject(mesh_bvh(hull_inf.points, hull_inf.simplices), tf),
+    )  # fmt: skip
+    return Primitive(
+        name, link, Tm, half, fcl.CollisionObject(raw, tf), fcl.CollisionObject(inflated, tf),
+        "mesh", centres, radii, data,
+    )  # fmt: skip
 
 
 def robot_primitives(robot: Robot, clearance_m: float) -> list[Primitive]:
     """One Primitive per URDF collision element and per tool box, in link order."""
     index = {name: i for i, name in enumerate(robot.link_names)}
     prims = [
-        _prim(s.name, index[s.link], s.link_from_shape, s.kind, s.params, clearance_m)
+        _mesh_prim(s.name, index[s.link], s.link_from_shape, s.mesh_path, s.params, clearance_m)
+        if s.kind == "mesh"
+        else _prim(s.name, index[s.link], s.link_from_shape, s.kind, s.params, clearance_m)
         for s in robot.collision_shapes
     ]
     tool = index["tool"]

@@ -8,7 +8,10 @@ primitives; compiled, FK plus every test below takes a few microseconds:
 3. the floor: exact from the AABB's lowest point;
 4. boxes and the part: AABB overlap, then the primitive's covering spheres — against the box
    (exact sphere-box distance) or the part's conservative distance field;
-5. self pairs: AABB overlap, then covering sphere pairs.
+5. self pairs: AABB overlap, then covering sphere pairs, then the separating-axis test of
+   the two primitives' bounding boxes (oriented; boxes also for the link hulls, which only
+   lie inside theirs);
+   boxes get the same oriented test after their sphere test.
 
 Every test is conservative (spheres contain the inflated primitive, the field under-estimates
 distances), so a pair it drops cannot be within the clearance; the survivors go to python-fcl.
@@ -105,6 +108,43 @@ def _overlap(lo_a, hi_a, lo_b, hi_b):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _obb_overlap(Ra, pa, ha, Rb, pb, hb):  # type: ignore[no-untyped-def]
+    """Separating-axis test of two oriented boxes (rotations R (3, 3) with the box axes as
+    columns, centres p (3,), half sizes h (3,)): False only when an axis separates them."""
+    C = np.empty((3, 3))
+    A = np.empty((3, 3))
+    t = np.empty(3)
+    d = pb - pa
+    for i in range(3):
+        t[i] = Ra[0, i] * d[0] + Ra[1, i] * d[1] + Ra[2, i] * d[2]
+        for j in range(3):
+            C[i, j] = Ra[0, i] * Rb[0, j] + Ra[1, i] * Rb[1, j] + Ra[2, i] * Rb[2, j]
+            A[i, j] = abs(C[i, j]) + 1e-9  # slack: parallel edges give a zero cross axis
+    for i in range(3):  # a's face axes
+        if abs(t[i]) > ha[i] + hb[0] * A[i, 0] + hb[1] * A[i, 1] + hb[2] * A[i, 2]:
+            return False
+    for j in range(3):  # b's face axes
+        tb = t[0] * C[0, j] + t[1] * C[1, j] + t[2] * C[2, j]
+        if abs(tb) > ha[0] * A[0, j] + ha[1] * A[1, j] + ha[2] * A[2, j] + hb[j]:
+            return False
+    for i in range(3):  # edge x edge axes
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            ra = ha[i1] * A[i2, j] + ha[i2] * A[i1, j]
+            rb = hb[j1] * A[i, j2] + hb[j2] * A[i, j1]
+            if abs(t[i2] * C[i1, j] - t[i1] * C[i2, j]) > ra + rb:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _obb_overlaps_aabb(R, p, h, blo, bhi):  # type: ignore[no-untyped-def]
+    I3 = np.eye(3)
+    return _obb_overlap(R, p, h, I3, 0.5 * (blo + bhi), 0.5 * (bhi - blo))
+
+
+@njit(cache=True)
 def _spheres_clear_box(i, sph_w, sph_r, sph_start, blo, bhi):  # type: ignore[no-untyped-def]
     for s in range(sph_start[i], sph_start[i + 1]):
         d2 = 0.0
@@ -185,6 +225,7 @@ def broad_phase(  # type: ignore[no-untyped-def]
             hit = moving[i] and _overlap(lo[i], hi[i], tlo[t], thi[t])
             if hit and t < n_t - 1:
                 hit = not _spheres_clear_box(i, sph_w, sph_r, sph_start, tlo[t], thi[t])
+                hit = hit and _obb_overlaps_aabb(Wr[i], Wp[i], half[i], tlo[t], thi[t])
             elif hit:
                 hit = not _spheres_clear_part(
                     i, sph_w, sph_r, sph_start, R_part, t_part, bound, grid_lo, pitch, shape, pad
@@ -193,8 +234,10 @@ def broad_phase(  # type: ignore[no-untyped-def]
             count += hit
     for s in range(self_a.shape[0]):
         a, b = self_a[s], self_b[s]
-        hit = _overlap(lo[a], hi[a], lo[b], hi[b]) and not _spheres_clear_pair(
-            a, b, sph_w, sph_r, sph_start
+        hit = (
+            _overlap(lo[a], hi[a], lo[b], hi[b])
+            and not _spheres_clear_pair(a, b, sph_w, sph_r, sph_start)
+            and _obb_overlap(Wr[a], Wp[a], half[a], Wr[b], Wp[b], half[b])
         )
         slf[s] = hit
         count += hit

@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import trimesh
 
 from planning.cell.distance_field import PartDistanceField
 from planning.cell.geometry import Primitive, box_object, mesh_bvh, robot_primitives
@@ -29,16 +30,18 @@ SELF_COLLISION_LINK_PAIRS = (
     (2, 4), (2, 5), (2, 6), (2, 7),
     (3, 7), (4, 7),
 )  # fmt: skip
-# Non-adjacent pairs left out, and why:
+# Non-adjacent pairs left out, and why (distances of the ROS-Industrial hulls, sampled over
+# the joint ranges by a test):
 EXCLUDED_LINK_PAIRS = {
-    # The elbow housing ends 0.35 m from A3; the wrist housing / flange stay > 0.45 m away along
-    # the forearm for every A4, A5 (asserted by a sampling test).
+    # The elbow housing (link_3 hull) ends 0.40 m from A3, the wrist hulls stay > 0.14 m from
+    # it for every A4, A5.
     (3, 5): "cannot collide by construction",
     (3, 6): "cannot collide by construction",
-    # Flange vs forearm tube at A5 near +-130 deg: the real wrist is shaped so that the whole A5
-    # range is usable; our cylinders would touch there, so this pair is not checked.
+    # Flange disc vs forearm at A5 near +-130 deg: the real wrist is shaped so that the whole A5
+    # range is usable (the convex hulls come within ~16 mm), so this pair is not checked.
     (4, 6): "wrist internal: the A5 limit keeps the real flange off the forearm",
-    # Tool boxes start 0.158 m beyond the wrist centre, the wrist housing ends 0.07 m from it.
+    # The wrist housing hull ends 0.148 m from the wrist centre, the tool boxes start at the
+    # flange (0.158 m): ~10 mm apart whatever A6 does.
     (5, 7): "cannot collide by construction",
 }
 
@@ -65,7 +68,7 @@ class World:
             [np.full(len(p.spheres), i, dtype=np.int64) for i, p in enumerate(P)]
         )
         self.sph_local = np.concatenate([p.spheres for p in P])
-        self.sph_r = np.concatenate([np.full(len(p.spheres), p.sphere_radius) for p in P])
+        self.sph_r = np.concatenate([p.sphere_radii for p in P])
         self.sph_start = np.searchsorted(self.sph_prim, np.arange(len(P)))
         self.sph_offsets = np.append(self.sph_start, len(self.sph_prim)).astype(np.int64)
         self.floor_z = spec.floor_z_m
@@ -126,3 +129,10 @@ class PartGeometry:
         self.bvh = mesh_bvh(mesh.vertices, mesh.faces)
         self.field = PartDistanceField(mesh)
         self.vertices = np.asarray(mesh.vertices, dtype=np.float64)
+        # one vertex per connected surface component: a component with no triangle crossing
+        # a link hull's surface is either wholly outside it or wholly inside (this vertex tells)
+        labels = trimesh.graph.connected_component_labels(
+            mesh.face_adjacency, node_count=len(mesh.faces)
+        )
+        _, first = np.unique(labels, return_index=True)
+        self.component_points = self.vertices[np.asarray(mesh.faces)[first, 0]]

@@ -12,16 +12,17 @@
     A6 (0, 0, 0)          axis -x      +-350 deg           615 deg/s
     flange (0.158, 0, 0) fixed on link_6 (mounting face, DIN ISO 9409-1-A50)
 
-  Collision geometry: one primitive per link, sized from the KR 16-2 data-sheet outline
-  (footprint ~0.5 m, upper arm ~0.2 m thick, forearm ~0.13 m, wrist ~0.14 m); cylinders run
-  along the link and extend past the joint centres so that they also cover the joint housings.
-    base_link  cylinder r 0.23, z 0.00 .. 0.40 (fixed base and cable box)
-    link_1     box 0.46 x 0.40 x 0.30, x -0.15 .. 0.31, z -0.28 .. 0.02 (carousel, A2 gearbox)
-    link_2     cylinder r 0.10, x -0.10 .. 0.78 (upper arm incl. shoulder and elbow housings)
-    link_3     cylinder r 0.09, x -0.14 .. 0.26 at z -0.02 (elbow housing, A4..A6 motor pack)
-    link_4     cylinder r 0.065, x -0.50 .. -0.14 (forearm tube, frame at the wrist centre)
-    link_5     cylinder r 0.07 along y, length 0.08 (wrist housing around the A5 axis)
-    link_6     cylinder r 0.045, x 0.108 .. 0.158 (A6 output and flange)
+  Collision geometry: the convex hulls of ROS-Industrial's KR 16-2 support package
+  (ros-industrial/kuka_experimental @ e78bbd15edb2, kuka_kr16_support/meshes/kr16_2/collision,
+  Apache-2.0, licence in meshes/kr16_2/LICENSE.txt), each in the frame of the URDF link of the
+  same name (the support package's joint origins are the figures above). Extents (m):
+    base_link  x -0.40 .. 0.28, y +-0.27, z 0 .. 0.40
+    link_1     x -0.27 .. 0.39, y +-0.27, z -0.29 .. 0.17
+    link_2     x -0.09 .. 0.77, y -0.28 .. -0.08, z +-0.11 (the arm runs beside the A2 axis)
+    link_3     x -0.36 .. 0.40, y -0.12 .. 0.21, z -0.17 .. 0.12
+    link_4     x -0.27 .. 0.06, r 0.077 (forearm, frame at the wrist centre)
+    link_5     x -0.06 .. 0.15, y -0.09 .. 0.11, z +-0.06 (wrist housing)
+    link_6     x 0.146 .. 0.158, r 0.039 (the flange disc)
   Effort limits are not published; the values below are placeholders (not used by planning).
   Masses are rough estimates (total ~235 kg per the data sheet), only for completeness.
 -->
@@ -33,8 +34,8 @@
       <inertia ixx="2.0" ixy="0" ixz="0" iyy="2.0" iyz="0" izz="2.0"/>
     </inertial>
     <collision name="base_link_0">
-      <origin xyz="0 0 0.20" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.23" length="0.40"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="meshes/kr16_2/base_link.stl"/></geometry>
     </collision>
   </link>
   <link name="link_1">
@@ -44,8 +45,8 @@
       <inertia ixx="2.0" ixy="0" ixz="0" iyy="2.0" iyz="0" izz="2.0"/>
     </inertial>
     <collision name="link_1_0">
-      <origin xyz="0.08 0 -0.13" rpy="0 0 0"/>
-      <geometry><box size="0.46 0.40 0.30"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="meshes/kr16_2/link_1.stl"/></geometry>
     </collision>
   </link>
   <link name="link_2">
@@ -55,8 +56,8 @@
       <inertia ixx="0.5" ixy="0" ixz="0" iyy="2.0" iyz="0" izz="2.0"/>
     </inertial>
     <collision name="link_2_0">
-      <origin xyz="0.34 0 0" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.10" length="0.88"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="meshes/kr16_2/link_2.stl"/></geometry>
     </collision>
   </link>
   <link name="link_3">
@@ -66,8 +67,8 @@
       <inertia ixx="0.3" ixy="0" ixz="0" iyy="0.6" iyz="0" izz="0.6"/>
     </inertial>
     <collision name="link_3_0">
-      <origin xyz="0.06 0 -0.02" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.09" length="0.40"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="meshes/kr16_2/link_3.stl"/></geometry>
     </collision>
   </link>
   <link name="link_4">
@@ -77,8 +78,8 @@
       <inertia ixx="0.05" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.2"/>
     </inertial>
     <collision name="link_4_0">
-      <origin xyz="-0.32 0 0" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.065" length="0.36"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="meshes/kr16_2/link_4.stl"/></geometry>
     </collision>
   </link>
   <link name="link_5">
@@ -88,8 +89,8 @@
       <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/>
     </inertial>
     <collision name="link_5_0">
-      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
-      <geometry><cylinder radius="0.07" length="0.08"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="meshes/kr16_2/link_5.stl"/></geometry>
     </collision>
   </link>
   <link name="link_6">
@@ -99,8 +100,8 @@
       <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/>
     </inertial>
     <collision name="link_6_0">
-      <origin xyz="0.133 0 0" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.045" length="0.05"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="meshes/kr16_2/link_6.stl"/></geometry>
     </collision>
   </link>
   <link name="flange"/>

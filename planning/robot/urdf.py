@@ -37,8 +37,9 @@ class RevoluteJoint:
 class CollisionShape:
     """A collision primitive of a link.
 
-    ``kind`` is "box" (params = sx, sy, sz), "cylinder" (radius, length; along local z) or
-    "sphere" (radius,); ``link_from_shape`` (4, 4) its centre pose in the link frame.
+    ``kind`` is "box" (params = sx, sy, sz), "cylinder" (radius, length; along local z),
+    "sphere" (radius,) or "mesh" (params = the scale sx, sy, sz; ``mesh_path`` the file,
+    resolved against the URDF's folder); ``link_from_shape`` (4, 4) its pose in the link frame.
     """
 
     link: str
@@ -46,6 +47,7 @@ class CollisionShape:
     kind: str
     params: tuple[float, ...]
     link_from_shape: np.ndarray
+    mesh_path: Path | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +80,7 @@ def _origin(el: ET.Element | None) -> tuple[np.ndarray, np.ndarray]:
     return _vec(el.get("xyz")), _vec(el.get("rpy"))
 
 
-def _shapes(link: ET.Element) -> list[CollisionShape]:
+def _shapes(link: ET.Element, folder: Path) -> list[CollisionShape]:
     out = []
     lname = link.get("name", "")
     for i, col in enumerate(link.findall("collision")):
@@ -96,12 +98,17 @@ def _shapes(link: ET.Element) -> list[CollisionShape]:
             params = (float(g.get("radius", "nan")), float(g.get("length", "nan")))
         elif g.tag == "sphere":
             params = (float(g.get("radius", "nan")),)
+        elif g.tag == "mesh":
+            params = tuple(_vec(g.get("scale"), "1 1 1").tolist())
+            mesh = folder / g.get("filename", "")
+            if not mesh.is_file():
+                raise RobotError(f"URDF link {lname!r}: mesh file {mesh} not found")
         else:
             raise RobotError(
-                f"URDF link {lname!r}: geometry {g.tag!r} unsupported (box, cylinder, sphere)"
+                f"URDF link {lname!r}: geometry {g.tag!r} unsupported (box, cylinder, sphere, mesh)"
             )
         name = col.get("name") or f"{lname}_{i}"
-        out.append(CollisionShape(lname, name, g.tag, params, T))
+        out.append(CollisionShape(lname, name, g.tag, params, T, mesh if g.tag == "mesh" else None))
     return out
 
 
@@ -167,7 +174,8 @@ def read_urdf(path: str | Path) -> UrdfChain:
         link = child
     if flange_origin is None:
         raise RobotError(f"URDF {path}: no fixed joint to a flange link at the end of the chain")
-    shapes = [s for ln in root.findall("link") for s in _shapes(ln)]
+    folder = Path(path).parent
+    shapes = [s for ln in root.findall("link") for s in _shapes(ln, folder)]
     return UrdfChain(
         name=root.get("name", ""),
         base_link=base,

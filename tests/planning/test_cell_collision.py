@@ -82,14 +82,64 @@ def test_tool_pushed_into_table_collides(robot, cell):
         assert cell.min_distance(q) <= 0.0
 
 
-def test_upper_arm_forearm_self_collision(robot, cell):
-    # A2 = -90, A3 = 154: the forearm folds to 26 deg from the upper arm; 0.17 m from the
-    # elbow (where the forearm tube starts) the axes are 0.17 sin 26 = 0.075 m apart, less than
-    # the radii 0.10 + 0.065.
-    q = _deg(0, -90, 154, 0, 0, 0)
-    assert ("link_2_0", "link_4_0") in cell.collisions(q)
+def _world_hull(robot, prim, q):
+    T = robot.link_poses(q)[prim.link] @ prim.link_from_shape
+    return prim.hull.raw_vertices @ T[:3, :3].T + T[:3, 3]
+
+
+def _hulls_intersect(A: np.ndarray, B: np.ndarray) -> bool:
+    """Independent oracle (no fcl): conv(A) and conv(B) share a point iff the LP
+    sum(l_i a_i) = sum(m_j b_j), sum(l) = sum(m) = 1, l, m >= 0 is feasible."""
+    from scipy.optimize import linprog
+
+    na, nb = len(A), len(B)
+    eq = np.zeros((5, na + nb))
+    eq[:3, :na], eq[:3, na:] = A.T, -B.T
+    eq[3, :na] = eq[4, na:] = 1.0
+    res = linprog(np.zeros(na + nb), A_eq=eq, b_eq=[0, 0, 0, 1, 1], bounds=(0, None))
+    return bool(res.status == 0)
+
+
+def test_wrist_folded_into_the_carousel_self_collides(robot, cell):
+    # A2 = -120, A3 = 154, A5 = 90: the forearm folds back over the upper arm and the wrist
+    # housing (link_5 hull) swings into the carousel (link_1 hull); the LP oracle agrees.
+    q = _deg(0, -120, 154, 0, 90, 0)
+    prims = {p.name: p for p in cell._w.prims}
+    assert _hulls_intersect(
+        _world_hull(robot, prims["link_1_0"], q), _world_hull(robot, prims["link_5_0"], q)
+    )
+    assert ("link_1_0", "link_5_0") in cell.collisions(q)
     assert not cell.is_valid(q)
     assert cell.min_distance(q) <= 0.0
+    # at home no checked pair of hulls touches, by the same oracle
+    for a, b in cell._w.self_pairs:
+        pa, pb = cell._w.prims[a], cell._w.prims[b]
+        if pa.hull is not None and pb.hull is not None:
+            assert not _hulls_intersect(
+                _world_hull(robot, pa, robot.home), _world_hull(robot, pb, robot.home)
+            )
+
+
+def test_link_hulls_are_the_packaged_meshes_with_the_clearance(robot, cell):
+    """Each arm link is its ROS-Industrial hull: raw vertices = the STL's hull vertices (link
+    frame), the inflated hull holds the raw one grown by the clearance in every direction."""
+    c = cell.spec.clearance_m
+    for shape in robot.collision_shapes:
+        prim = next(p for p in cell._w.prims if p.name == shape.name)
+        mesh = trimesh.load(shape.mesh_path, force="mesh")
+        raw = prim.hull.raw_vertices + prim.link_from_shape[:3, 3]  # link frame (no rotation)
+        np.testing.assert_allclose(
+            np.sort(raw, axis=0), np.sort(np.asarray(mesh.convex_hull.vertices), axis=0), atol=1e-9
+        )
+        dirs = np.random.default_rng(1).normal(size=(200, 3))
+        dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+        support_raw = (prim.hull.raw_vertices @ dirs.T).max(axis=0)
+        support_inf = (prim.hull.inflated_vertices @ dirs.T).max(axis=0)
+        assert np.all(support_inf >= support_raw + c - 1e-9)  # contains raw + ball(c)
+        assert np.all(support_inf <= support_raw + np.sqrt(3) * c + 1e-9)  # and not much more
+        # the covering spheres hold every inflated vertex
+        d = np.linalg.norm(prim.hull.inflated_vertices[:, None] - prim.spheres[None], axis=2)
+        assert np.all(np.min(d - prim.sphere_radii[None], axis=1) <= 1e-9)
 
 
 def test_joint_limits_enforced(robot, cell):
@@ -112,11 +162,9 @@ def _probe_cell(robot, face_y: float):
 
 
 def test_min_distance_to_box_hand_computed(robot, cell):
-    # A1 = 90 deg: the arm points straight along -y at z = 0.64. Stretched, the nearest pair
-    # is inside the arm: the upper-arm cylinder ends 0.10 m past the elbow, the forearm tube
-    # starts 0.17 m past it (0.67 - 0.50), both coaxial within 0.035 m: gap 0.07 m.
+    # A1 = 90 deg: the arm points straight along -y, the flange at z = 0.64.
     q = _deg(90, 0, 0, 0, 0, 0)
-    assert cell.min_distance(q) == pytest.approx(0.07, abs=1e-6)
+    assert cell.min_distance(q) > 0.05  # stretched: nothing near anything
     # The flange is at y = -1.768; the camera box (0.165 m long, centred 0.0975 m out) ends
     # 0.18 m beyond it, at y = -1.948, its front face parallel to the probe face at y = -1.99:
     # distance 0.042 m, nearer than anything else.
@@ -167,7 +215,9 @@ def test_excluded_pairs_cannot_collide(robot, cell, rng):
                     ob.setTransform(fcl.Transform(Wr[b], Wp[b]))
                     d = fcl.distance(oa, ob, fcl.DistanceRequest(), fcl.DistanceResult())
                     worst = min(worst, d)
-    assert worst > 0.02
+    # link_5's housing ends 0.148 m from the wrist centre, the tool starts at the flange
+    # (0.158 m): ~10 mm for every A6; the elbow (link_3) stays > 0.1 m from the wrist
+    assert worst > 0.005
     # And the checked list covers every other non-adjacent pair.
     non_adjacent = {(i, j) for i in range(8) for j in range(i + 2, 8)}
     assert set(SELF_COLLISION_LINK_PAIRS) | set(EXCLUDED_LINK_PAIRS) == non_adjacent
