@@ -1,4 +1,9 @@
-"""Cell validity and distance queries in the demo cell against raw python-fcl calls."""
+"""Cell validity and distance queries in the demo cell against raw python-fcl calls.
+
+The robot is the KR 16-2's seven convex link hulls (ROS-Industrial) plus the four tool
+boxes. The reference is raw python-fcl on the same shapes (the hulls as ``fcl.Convex``
+solids), pair by pair, with no broad phase of our own.
+"""
 
 from __future__ import annotations
 
@@ -68,9 +73,9 @@ def run() -> str:
     t_one = median_time(lambda: [cell.is_valid(q) for q in qs], repeats=3) / N
     t_many = median_time(lambda: cell.is_valid_many(qs), repeats=3) / N
     t_dist = median_time(lambda: [cell.min_distance(q) for q in qs[:200]], repeats=3) / 200
-    t_raw_dist = median_time(lambda: [_raw_fcl_distance(cell, q) for q in qs[:50]], repeats=3) / 50
-    d_fast = np.array([cell.min_distance(q) for q in qs[:100]])
-    d_raw = np.array([_raw_fcl_distance(cell, q) for q in qs[:100]])
+    t_raw_dist = median_time(lambda: [_raw_fcl_distance(cell, q) for q in qs[:20]], repeats=3) / 20
+    d_fast = np.array([cell.min_distance(q) for q in qs[:40]])
+    d_raw = np.array([_raw_fcl_distance(cell, q) for q in qs[:40]])
     free = d_raw > 0  # in contact FCL reports -1, ours a penetration depth
     d_agree = float(np.max(np.abs(d_fast[free] - d_raw[free]))) if free.any() else 0.0
     t_fk = median_time(lambda: [robot.link_poses(q) for q in qs], repeats=3) / N
@@ -87,9 +92,10 @@ def run() -> str:
         "## Cell collision queries (demo bicycle frame cell)",
         "",
         f"{N} random q inside the limits ({valid.mean():.0%} valid). Reference = the same "
-        "python-fcl objects checked pair by pair with fcl.collide (11 robot primitives vs 5 "
-        f"environment boxes + the 27k-triangle part BVH, plus the self pairs); it agrees with "
-        f"is_valid on {agree:.1%} of 300 checked q.",
+        "python-fcl objects checked pair by pair with fcl.collide (7 convex link hulls as "
+        "fcl.Convex + 4 tool boxes, inflated by the clearance, vs 5 environment boxes + the "
+        f"27k-triangle part BVH, plus the self pairs); it agrees with is_valid on {agree:.1%} "
+        "of 300 checked q.",
         "",
         "| query | time per q | rate | ratio vs raw fcl |",
         "|---|---|---|---|",

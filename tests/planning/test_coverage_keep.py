@@ -176,7 +176,8 @@ def test_refined_inspection_is_shorter_and_keeps_every_face(tube_setup: Setup) -
     assert on.motion.sequence_cost_s < off.motion.sequence_cost_s
     assert ref.travel_time_after_s == on.motion.sequence_cost_s
     assert set(ref.moved_viewpoints) == set(on.motion.refined_poses)
-    assert 0 < len(ref.moved_viewpoints) < len(on.coverage.viewpoints)  # unmoved ones too
+    # (with the KR 16-2 link hulls every tube viewpoint gets moved; before, some stayed)
+    assert 0 < len(ref.moved_viewpoints) <= len(on.coverage.viewpoints)
     robot = on.cell.robot
     assert not on.motion.failures
     executed = _tour_estimate(robot.home, on.motion.viewpoint_q, robot.limits)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import socket
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -175,3 +177,45 @@ def test_rsi_sim_cli_bad_flags_exit_2() -> None:
                        (["--target", "x"], "--target")):  # fmt: skip
         res = runner.invoke(app, ["rsi-sim", *args])
         assert res.exit_code == 2 and flag in res.stderr
+
+
+def test_udp_server_rejects_garbage_and_holds(plan_json: Path) -> None:
+    from service.robot.execution import ExecutionStopped
+    from service.robot.rsi_xml import format_rob, parse_sen
+
+    traj, trig = load_plan(plan_json, LIM, dwell_scale=0.5)
+    ready = threading.Event()
+    port: list[int] = []
+    out: dict[str, object] = {}
+    opts = RsiOptionsModel(cycle_ms=12, stale_timeout_s=0.3)
+    adapter = RsiAdapter(LIM, opts, ("127.0.0.1", 0), lambda a: (port.append(a[1]), ready.set()))
+
+    def run() -> None:
+        try:
+            out["report"] = adapter.execute(traj, trig)
+        except ExecutionStopped as err:
+            out["error"] = err
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    assert ready.wait(10)
+    q = HOME.copy()
+    aks = []
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.settimeout(2.0)
+        for k in range(60):
+            if 20 <= k < 23:
+                s.sendto(b"<Rob TYPE='KUKA'><AIPos A1='1'", ("127.0.0.1", port[0]))
+                continue
+            s.sendto(format_rob(5000 + 12 * k, q, q, 0), ("127.0.0.1", port[0]))
+            sen = parse_sen(s.recv(4096))
+            assert sen.ipoc == 5000 + 12 * k  # every answer echoes its packet's IPOC
+            aks.append(sen.ak_rad)
+            q = HOME + sen.ak_rad
+            time.sleep(0.012)
+    th.join(10)
+    err = out.get("error")
+    assert isinstance(err, ExecutionStopped) and "3 malformed packets" in str(err)
+    held = np.array(aks[20:])
+    assert np.ptp(held, axis=0).max() == 0.0  # after the stop: the same correction, no motion
+    assert np.abs(np.array(aks[:20])).max() > 0  # it had been moving
