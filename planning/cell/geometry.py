@@ -159,21 +159,27 @@ def _inflate_hull(hull: ConvexHull, c: float) -> np.ndarray:
     return HalfspaceIntersection(planes, np.zeros(3)).intersections
 
 
-def _slab_spheres(vertices: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _grid_spheres(vertices: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spheres covering the convex hull of ``vertices`` (about the origin, AABB half sizes
-    ``half``): one per slab along the longest axis, each holding the hull's slab piece."""
-    ax = int(np.argmax(half))
-    thin = max(float(np.delete(half, ax).max()), 1e-3)
-    n = max(1, math.ceil(half[ax] / thin))
-    edges = np.linspace(-half[ax], half[ax], n + 1)
+    ``half``): the AABB is cut into cells about 2/3 of its thinnest side wide (at most 8 per
+    axis) and each cell's piece of the hull gets its bounding sphere. Small spheres let the
+    broad phase drop most near-but-clear pairs (a hull's one big box would not)."""
+    size = max(2.0 * float(half.min()) / 1.5, 2.0 * float(half.max()) / 8.0, 1e-3)
+    counts = [max(1, math.ceil(2.0 * h / size)) for h in half]
     hull = ConvexHull(vertices)
+    edges = [np.linspace(-h, h, n + 1) for h, n in zip(half, counts, strict=True)]
     centres, radii = [], []
-    for lo, hi in itertools.pairwise(edges):
-        cut = np.zeros((2, 4))
-        cut[0, ax], cut[0, 3] = -1.0, lo - 1e-9  # x_ax >= lo
-        cut[1, ax], cut[1, 3] = 1.0, -hi - 1e-9  # x_ax <= hi
+    for cell in itertools.product(*(list(itertools.pairwise(e)) for e in edges)):
+        cut = np.zeros((6, 4))
+        for ax, (lo, hi) in enumerate(cell):  # closed cells, overlapping by 1 um
+            cut[2 * ax, ax], cut[2 * ax, 3] = -1.0, lo - 1e-6  # x_ax >= lo
+            cut[2 * ax + 1, ax], cut[2 * ax + 1, 3] = 1.0, -hi - 1e-6  # x_ax <= hi
         planes = np.vstack([hull.equations, cut])
-        piece = HalfspaceIntersection(planes, _chebyshev_centre(planes)).intersections
+        try:
+            inner = _chebyshev_centre(planes)
+        except CellError:  # the hull does not reach into this cell
+            continue
+        piece = HalfspaceIntersection(planes, inner).intersections
         centre = 0.5 * (piece.min(axis=0) + piece.max(axis=0))
         centres.append(centre)
         radii.append(float(np.linalg.norm(piece - centre, axis=1).max()) + 1e-9)
@@ -193,7 +199,7 @@ def _mesh_prim(
     inflated, hull_inf = _convex(inflated_v)
     pts = hull_inf.points[hull_inf.vertices]
     half = np.maximum(np.abs(pts.min(axis=0)), np.abs(pts.max(axis=0)))
-    centres, radii = _slab_spheres(pts, half)
+    centres, radii = _grid_spheres(pts, half)
     S = np.eye(4)
     S[:3, 3] = centre
     Tm = np.asarray(T, dtype=np.float64) @ S
