@@ -233,19 +233,10 @@ class Cell:
     def _self_hit(
         self, pa: Primitive, pb: Primitive, Wr: np.ndarray, Wp: np.ndarray, a: int, b: int
     ) -> bool:
-        """Inflated ``pa`` vs raw ``pb``; two hulls by surfaces plus containment."""
-        ha, hb = pa.hull, pb.hull
-        if ha is None or hb is None:
-            oa = _place(pa.inflated, Wr[a], Wp[a])
-            return bool(fcl.collide(oa, _place(pb.raw, Wr[b], Wp[b]), _REQ, fcl.CollisionResult()))
-        oa = _place(ha.inflated_bvh, Wr[a], Wp[a])
-        if fcl.collide(oa, _place(hb.raw_bvh, Wr[b], Wp[b]), _REQ, fcl.CollisionResult()):
-            return True
-        vb = hb.raw_vertices[:1] @ Wr[b].T + Wp[b]
-        va = ha.inflated_vertices[:1] @ Wr[a].T + Wp[a]
-        return _inside(vb, ha.inflated_planes, Wr[a], Wp[a]) or _inside(
-            va, hb.raw_planes, Wr[b], Wp[b]
-        )
+        """Inflated ``pa`` vs raw ``pb`` (two hulls: GJK on the convex solids, which beats
+        their surface BVHs here)."""
+        oa = _place(pa.inflated, Wr[a], Wp[a])
+        return bool(fcl.collide(oa, _place(pb.raw, Wr[b], Wp[b]), _REQ, fcl.CollisionResult()))
 
     # -- queries ----------------------------------------------------------------------------
     def is_valid(self, q: np.ndarray) -> bool:

@@ -49,19 +49,19 @@ class Primitive:
 
 @dataclass(frozen=True, eq=False)
 class HullData:
-    """A link hull's faster forms (shape frame). fcl's convex-vs-mesh and convex-vs-convex
-    tests run GJK with a support function over every vertex for each candidate triangle
-    (~1 ms against the part); the hull's surface as a BVH is tested in ~10-50 us, and a
-    vertex-in-hull test covers the only case a surface test misses: one solid entirely
-    inside the other (see ``Cell._hull_hits``).
+    """A link hull's other forms (shape frame). fcl's convex-vs-mesh test runs GJK, with a
+    support function over every vertex, for each candidate triangle of the part (~1 ms);
+    the inflated hull's surface as a BVH against the part's is ~20x faster, and a
+    vertex-in-hull test covers the one case a surface test misses: a part component wholly
+    inside the hull (``Cell._hull_hits_part``). Against boxes and other hulls GJK on the
+    solids stays faster.
 
     ``*_vertices`` (m, 3) m; ``*_planes`` (f, 4): inside where ``planes @ [x, 1] <= 0``;
-    ``*_bvh`` fcl.CollisionObject of the hull's triangles.
+    ``inflated_bvh`` fcl.CollisionObject of the inflated hull's triangles.
     """
 
     raw_vertices: np.ndarray
     raw_planes: np.ndarray
-    raw_bvh: Any
     inflated_vertices: np.ndarray
     inflated_planes: np.ndarray
     inflated_bvh: Any
@@ -205,9 +205,7 @@ def _mesh_prim(
     Tm = np.asarray(T, dtype=np.float64) @ S
     tf = fcl.Transform(Tm[:3, :3], Tm[:3, 3])
     data = HullData(
-        hull.points[hull.vertices], hull.equations,
-        fcl.CollisionObject(mesh_bvh(hull.points, hull.simplices), tf),
-        pts, hull_inf.equations,
+        hull.points[hull.vertices], hull.equations, pts, hull_inf.equations,
         fcl.CollisionObject(mesh_bvh(hull_inf.points, hull_inf.simplices), tf),
     )  # fmt: skip
     return Primitive(
