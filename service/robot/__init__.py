@@ -1,2 +1,35 @@
 """Robot adapters (hardware, beside the store adapters): stream a timed trajectory to a KUKA
-controller over RSI, or to an in-process simulator. Chosen by configuration."""
+controller over RSI, or to an in-process simulator. Chosen by configuration.
+
+- ``make_adapter("rsi" | "sim", limits, options, bind)`` -> ``RobotAdapter``
+- ``RobotAdapter.execute(trajectory, triggers, progress, cancel) -> ExecutionReport``
+  (``service.robot.execution``: events, the per-packet log, ``ExecutionStopped``)
+- ``RsiStreamer`` (``service.robot.streamer``): the safety state machine both adapters drive
+- ``SimulatedController`` (``service.robot.controller``): the KUKA side, used in process by
+  ``sim`` and over UDP by ``thermoplan rsi-sim`` (``service.robot.rsi_sim``)
+- ``load_plan`` / ``plan_trajectory`` (``service.robot.plan_io``): what to execute
+"""
+
+from service.robot.adapters import ADAPTERS, make_adapter
+from service.robot.execution import (
+    CaptureWindow,
+    ExecutionEvent,
+    ExecutionReport,
+    ExecutionStopped,
+    RobotAdapter,
+    Triggers,
+)
+from service.robot.plan_io import load_plan, plan_trajectory
+
+__all__ = [
+    "ADAPTERS",
+    "CaptureWindow",
+    "ExecutionEvent",
+    "ExecutionReport",
+    "ExecutionStopped",
+    "RobotAdapter",
+    "Triggers",
+    "load_plan",
+    "make_adapter",
+    "plan_trajectory",
+]
