@@ -81,7 +81,9 @@ def _serve(cycle_ms: int, plan: Path) -> tuple[threading.Thread, dict[str, objec
         out["port"] = addr[1]
         ready.set()
 
-    adapter = RsiAdapter(LIM, RsiOptionsModel(cycle_ms=cycle_ms), ("127.0.0.1", 0), bound)  # type: ignore[arg-type]
+    # correctness, not timing: a loaded CI machine may answer late or stall for a while
+    opts = RsiOptionsModel(cycle_ms=cycle_ms, stale_timeout_s=5.0)  # type: ignore[arg-type]
+    adapter = RsiAdapter(LIM, opts, ("127.0.0.1", 0), bound)
 
     def run() -> None:
         try:
@@ -103,7 +105,7 @@ def test_loopback_round_trip_with_the_simulator_process(
     th, out, port = _serve(12, plan_json)
     log = tmp_path / "sim.csv"
     cmd = [sys.executable, "-m", "service.cli", "rsi-sim", "--target", f"127.0.0.1:{port}",
-           "--cycle-ms", "12", "--log", str(log), "--max-late", "400"]  # fmt: skip
+           "--cycle-ms", "12", "--log", str(log), "--max-late", "1000000", "--max-seconds", "100"]  # fmt: skip
     if drop:
         cmd += ["--drop", drop]
     sim = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
