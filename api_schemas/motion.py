@@ -2,7 +2,7 @@
 
 Joint values are radians, rates rad/s, times seconds. The full controller-rate samples are
 not part of the JSON result (a 10-minute cycle at 4 ms is 150,000 rows); they are exported
-separately as CSV (``thermoplan motion --csv``, ``MotionPlan.write_csv``).
+separately as CSV (``thermoplan motion --csv``, ``planning.export.trajectory``).
 """
 
 from __future__ import annotations

@@ -27,6 +27,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "service.cli.femu",
     "service.cli.calibrate",
     "service.cli.register",
+    "service.cli.rsi_sim",
+    "service.cli.execute",
 )
 
 

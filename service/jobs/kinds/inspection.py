@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from api_schemas.kinds.inspection import InspectionJobRequest, InspectionPlanModel
 from planning.export.glb import plan_glb
+from planning.export.krl import motion_plan_krl
 from planning.export.trajectory import trajectory_csv
 from planning.export.viewpoints import viewpoints_csv
 from planning.pipeline import plan_inspection
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_part_and_cell, options_camera
-from service.jobs.krl import motion_plan_krl
 from service.jobs.registry import JobKind
 
 
@@ -25,7 +25,8 @@ def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
     model = plan.to_schema()
     ctx.add_artifact("viewpoints.csv", "text/csv", viewpoints_csv(plan.coverage).encode())
     ctx.add_artifact("trajectory.csv", "text/csv", trajectory_csv(plan.motion.trajectory).encode())
-    ctx.add_artifact("program.src", "text/plain", motion_plan_krl(model.motion).encode())
+    for name, text in motion_plan_krl(plan.motion, cell.robot.limits).files.items():
+        ctx.add_artifact(name, "text/plain", text.encode())
     glb = cell.world_mesh_of_part().export(file_type="glb")
     assert isinstance(glb, bytes)
     ctx.add_artifact("part.glb", "model/gltf-binary", glb)

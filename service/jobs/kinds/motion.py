@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from api_schemas.kinds.motion import MotionJobRequest, MotionPlanModel
+from planning.export.krl import motion_plan_krl
 from planning.export.trajectory import trajectory_csv
 from planning.motion import plan_motion
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_coverage_job
-from service.jobs.krl import motion_plan_krl
 from service.jobs.registry import JobKind
 
 
@@ -16,7 +16,8 @@ def run(request: MotionJobRequest, ctx: JobContext) -> MotionPlanModel:
     plan = plan_motion(coverage, source.cell, request.options, ctx.progress)
     ctx.add_artifact("trajectory.csv", "text/csv", trajectory_csv(plan.trajectory).encode())
     model = plan.to_schema()
-    ctx.add_artifact("program.src", "text/plain", motion_plan_krl(model).encode())
+    for name, text in motion_plan_krl(plan, source.cell.robot.limits).files.items():
+        ctx.add_artifact(name, "text/plain", text.encode())
     return model
 
 
