@@ -34,7 +34,10 @@ def _summary(console: Console, result: object) -> None:
     t.add_row("  of which dwell", f"{mot.dwell_time_s:.1f} s", "")
     t.add_row("planning wall time", f"{plan.seconds['total']:.1f} s", "")
     console.print(t)
-    w = Table(title="Wall thickness in mm (synthetic FE thermograms, 50 mK NETD)")
+    w = Table(
+        title="Table 2, wall in mm: model-based = the digital twin's thermograms (3-D FE at "
+        "the locations) mapped onto the mesh; blind = the 1-D FE check"
+    )
     w.add_column("tube", no_wrap=True)
     for col in ("nominal", "blind, C1 cal.", "model-based", "paper real/comp."):
         w.add_column(col, justify="right", no_wrap=True)
@@ -48,6 +51,28 @@ def _summary(console: Console, result: object) -> None:
             f"{real}/{r['paper_computed_mm']:.2f}",
         )
     console.print(w)
+    vi = result.inspection
+    if vi is not None:
+        d = vi.defect
+        if d is not None and d.found:
+            console.print(
+                f"Hidden delamination (down tube, r {d.true_area_m2**0.5 / 3.1416**0.5 * 1e3:.0f} mm,"
+                f" {d.depth_true_m * 1e3:.2f} mm deep): found, position error "
+                f"{(d.position_error_m or 0) * 1e3:.1f} mm, size error {d.size_error or 0:+.0%}, "
+                f"depth error {d.depth_error or 0:+.1%}"
+            )
+        else:
+            console.print("Hidden delamination: NOT found")
+        console.print(
+            f"Twin inspection: {vi.captures} poses, "
+            f"{float((vi.mesh_map.face_view >= 0).mean()):.1%} of faces measured"
+        )
+    if result.execution is not None:
+        e = result.execution.summary
+        console.print(
+            f"Execution: {e['adapter']}, {e['packets']} packets, {e['late_answers']} late, "
+            f"max viewpoint error {float(e['max_viewpoint_error_deg']):.4f} deg"
+        )
     report = next((f for f in result.files if f.name == "report.html"), None)
     if report is not None:
         console.print(f"Report: {report} (self-contained; GLBs and summary.json beside it)")

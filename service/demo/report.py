@@ -232,16 +232,22 @@ def write_report_folder(
     defect_faces: np.ndarray | None = None,
     convergence: Sequence[tuple[int, float]] | None = None,
     extra_summary: Mapping[str, Any] | None = None,
+    face_thickness_m: np.ndarray | None = None,
 ) -> list[Path]:
     """Write the figures (PNG), the GLBs, summary.json and report.html into ``out_dir``.
 
     ``defect_faces`` (F,) bool outlines a found defect on the thickness map; ``convergence``
     (call, objective) pairs of an optimiser (e.g. FEMU) add its convergence figure;
-    ``extra_summary`` is merged into summary.json (e.g. ``defect_found``). ``extra_pngs`` adds
+    ``extra_summary`` is merged into summary.json (e.g. ``defect_found``); ``face_thickness_m``
+    (F,) m is the mapped wall to show (default: each Table 2 tube's row). ``extra_pngs`` adds
     figures by key (``"trajectory"``, ``"thermal"``; ``"fig7"`` replaces the emissivity map).
     """
     part, cov, cell = plan.cell.part, plan.coverage, plan.cell
-    thick = face_thickness_map(part, cov.face_best_emissivity, rows)
+    thick = (
+        face_thickness_map(part, cov.face_best_emissivity, rows)
+        if face_thickness_m is None
+        else np.asarray(face_thickness_m, dtype=float)
+    )
     first = cov.viewpoints[plan.motion.order[0] if plan.motion.order else 0]
     pr = pose_radiosity(cell.world_mesh_of_part(), first.pose, Camera(), Lamp())
     snap_nominal = next(r["nominal_mm"] for r in rows if r["tube"] == SNAPSHOT_TUBE) * 1e-3

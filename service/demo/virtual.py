@@ -21,14 +21,22 @@ from typing import Any
 
 import numpy as np
 
+from api_schemas.analysis import AnalysisOptionsModel
 from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel
 from api_schemas.inspection import InspectionOptionsModel
 from api_schemas.motion import MotionOptionsModel
+from api_schemas.thermal import SamplingModel
+from api_schemas.twin import TwinOptionsModel
+from planning.camera import Camera
 from planning.export.trajectory import trajectory_csv
-from planning.parts import bicycle_frame
+from planning.parts import Delamination, Part, bicycle_frame, defect_faces, thermal_thickness_m
 from planning.pipeline import InspectionPlan, plan_inspection
+from service.demo.execution import Executed, execute_on_simulator
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
 from service.demo.report import write_report_folder
+from service.twin import DigitalTwin
+from service.twin.inspect import VirtualInspection, inspect_virtually
+from service.twin.scenario import demo_defect, table2_patches
 from thermal.analysis import AnalysisOptions, analyse
 from thermal.boundary import Boundary
 from thermal.excitation import Excitation
@@ -55,11 +63,13 @@ PATCH_PX = 24
 PIXEL_PITCH_ON_PART_M = 1.2e-3  # 17 um pitch x 0.85 m / 12 mm, rounded: ~1 mm per pixel
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DemoResult:
     plan: InspectionPlan
     thickness_rows: tuple[dict[str, Any], ...]
     files: tuple[Path, ...]
+    inspection: VirtualInspection | None = None
+    execution: Executed | None = None
 
 
 def simulate_tube_patch(
@@ -132,11 +142,92 @@ def quick_plan_options() -> InspectionOptionsModel:
     return InspectionOptionsModel(coverage=cov, motion=mot)
 
 
+def twin_options(quick: bool) -> TwinOptionsModel:
+    """The twin's sequence: the paper's (40 Hz, 40 cold frames, 5 s pulse, 20 s cooling) at
+    4 x 4 binning; ``quick``: 10 Hz, 10 cold frames, 8 x 8 binning (tests)."""
+    if quick:
+        return TwinOptionsModel(
+            sampling=SamplingModel(frame_rate_hz=10.0, duration_s=25.0, cold_frames=10),
+            pixel_binning=8,
+        )
+    return TwinOptionsModel()
+
+
+def _inspect(
+    part: Part,
+    plan: InspectionPlan,
+    poses: list[np.ndarray],
+    quick: bool,
+    report: Progress,
+) -> tuple[VirtualInspection, Delamination]:
+    """The digital twin records every pose (3-D FE at the Table 2 patches), the records are
+    analysed and mapped, and the result is scored against the hidden defect."""
+    defect = demo_defect(part)
+    options = twin_options(quick)
+    twin = DigitalTwin(
+        part,
+        plan.cell,
+        Camera(),
+        options,
+        thermal_thickness_m=thermal_thickness_m(part, [defect]),
+        fe3d_patches=() if quick else table2_patches(part, plan.cell),
+    )
+    result = inspect_virtually(
+        part,
+        twin,
+        poses,
+        AnalysisOptionsModel(method="model", cold_frames=options.sampling.cold_frames),
+        truth=defect_faces(part, [defect]),
+        depth_true_m=defect.depth_m,
+        progress=lambda s, f, m: report("twin", 0.55 + 0.35 * f, m),
+    )
+    return result, defect
+
+
+def _inspection_summary(vi: VirtualInspection, defect: Delamination) -> dict[str, Any]:
+    d = vi.defect
+    return {
+        # summary.json's "table2" is the report's (its computed_mm is this mapped wall)
+        "table2_locations": [
+            {
+                "tube": r.location.tube,
+                "where": r.location.where,
+                "nominal_mm": r.nominal_mm,
+                "computed_mm": r.computed_mm,
+                "error_mm": r.error_mm,
+                "paper_real_mm": r.location.paper_real_mm,
+                "paper_computed_mm": r.location.paper_computed_mm,
+                "mapped_faces": r.mapped_faces,
+            }
+            for r in vi.table2
+        ],
+        "defect": {
+            "tube": defect.label,
+            "radius_mm": defect.radius_m * 1e3,
+            "depth_mm": defect.depth_m * 1e3,
+        },
+        "defect_found": bool(d is not None and d.found),
+        "defect_position_error_mm": None
+        if d is None or d.position_error_m is None
+        else d.position_error_m * 1e3,
+        "defect_size_error": None if d is None else d.size_error,
+        "defect_depth_error": None if d is None else d.depth_error,
+        "defect_iou": None if d is None else d.iou,
+        "measured_face_fraction": float(np.isfinite(vi.face_thickness_m).mean()),
+        "twin_seconds": vi.seconds,
+    }
+
+
 def run_demo(
-    out_dir: Path, progress: Progress | None = None, seed: int = 0, quick: bool = False
+    out_dir: Path,
+    progress: Progress | None = None,
+    seed: int = 0,
+    quick: bool = False,
+    execute: bool = True,
 ) -> DemoResult:
-    """Plan and evaluate the virtual inspection of the demo frame; write results to ``out_dir``
-    (with ``quick``, the planning settings of ``quick_plan_options``)."""
+    """Plan, execute (RSI simulator) and evaluate the virtual inspection of the demo frame;
+    write results to ``out_dir`` (with ``quick``, the planning settings of
+    ``quick_plan_options`` and a coarse twin)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     report = progress or (lambda stage, fraction, message: None)
     report("part", 0.0, "building the procedural CFRP bicycle frame")
@@ -144,10 +235,23 @@ def run_demo(
     plan = plan_inspection(
         part,
         options=quick_plan_options() if quick else None,
-        progress=lambda s, f, m: report(s, 0.02 + 0.83 * f, m),
+        progress=lambda s, f, m: report(s, 0.02 + 0.4 * f, m),
     )
-    report("thermal", 0.86, "simulating and analysing the Table 2 tubes")
+    executed = None
+    poses = [plan.coverage.viewpoints[k].pose for k in plan.motion.order]
+    if execute:
+        report("execute", 0.43, "streaming the plan over RSI to the controller simulator")
+        # dwells at 2 %: the robot still stops and triggers at every viewpoint, in seconds
+        executed = execute_on_simulator(plan, out_dir, dwell_scale=0.02)
+        poses = list(executed.poses)
+    vi, defect = _inspect(part, plan, poses, quick, report)
+    report("thermal", 0.91, "the 1-D check of the Table 2 walls (both methods)")
     rows, curves = _thickness_study(part, seed)
+    mapped = {r.location.tube: r.computed_mm for r in vi.table2}
+    for row in rows:  # the model-based column is the twin inspection's mapped wall
+        if mapped.get(row["tube"]) is not None:
+            row["model_mm"] = mapped[row["tube"]]
+            row["model_error"] = row["model_mm"] / row["nominal_mm"] - 1.0
     report("figures", 0.95, "writing pictures and JSON")
     files = [
         cell_figure(plan.cell, plan.coverage, out_dir / "cell_emission_map.png"),
@@ -168,6 +272,19 @@ def run_demo(
         "trajectory": files[1].read_bytes(),
         "thermal": files[2].read_bytes(),
     }
-    files += write_report_folder(out_dir, plan, rows, extra, __doc__ or "", quick=quick)
+    extra_summary = _inspection_summary(vi, defect)
+    if executed is not None:
+        extra_summary["execution"] = executed.summary
+    files += write_report_folder(
+        out_dir,
+        plan,
+        rows,
+        extra,
+        __doc__ or "",
+        quick=quick,
+        defect_faces=vi.face_defect,
+        extra_summary=extra_summary,
+        face_thickness_m=vi.face_thickness_m,
+    )
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
-    return DemoResult(plan, tuple(rows), tuple(files))
+    return DemoResult(plan, tuple(rows), tuple(files), vi, executed)
