@@ -1,4 +1,10 @@
-"""Thermogram analysis: options and result of PPT + thickness (``analysis`` job kind)."""
+"""Thermogram analysis: options and result of PPT + thickness + defects (``analysis`` job kind).
+
+:class:`AnalysisOptionsModel` is the options object ``thermal.analysis.analyse`` takes; each
+default and its reason stand in the field's description. Values written ``None`` / ``"auto"``
+are resolved by small functions in ``thermal.analysis_options`` from the record and the other
+options; the resolved values are reported in :class:`AnalysisResultModel`.
+"""
 
 from __future__ import annotations
 
@@ -8,50 +14,96 @@ from pydantic import Field
 
 from api_schemas.common import Frozen
 
-__all__ = ["AnalysisOptionsModel", "AnalysisResultModel", "PulseModel", "ThicknessSummaryModel"]
+__all__ = [
+    "AnalysisOptionsModel",
+    "AnalysisResultModel",
+    "DefectRegionModel",
+    "DefectSummaryModel",
+    "ExcitationSignalModel",
+    "MaterialModel",
+    "PulseModel",
+    "ThicknessSummaryModel",
+]
 
 
 class AnalysisOptionsModel(Frozen):
-    """How a thermogram is turned into phase and thickness maps (SI units)."""
+    """How a thermogram is turned into phase, thickness and defect maps (SI units)."""
 
-    method: Literal["blind", "model"] = Field(
-        default="blind",
-        description="'blind': blind frequency, z = c1*sqrt(alpha/(pi f_b)); 'model': per-pixel "
-        "fit of the phase spectrum with the 1-D model (quadrupole or adiabatic slab).",
+    method: Literal["model", "blind"] = Field(
+        default="model",
+        description="'model' (default): per-pixel fit of the phase spectrum with the 1-D model "
+        "through the same window and PPT as the data (< 1 % on adiabatic slabs 0.8-4.5 mm at "
+        "50 mK); 'blind': the paper's blind frequency, z = c1 sqrt(alpha / (pi f_b)) (< 5 %).",
     )
-    model: Literal["quadrupole_paper_cfrp", "adiabatic_slab"] = Field(
-        default="quadrupole_paper_cfrp",
-        description="Forward model of the reference-free phase, the C1 calibration and the "
-        "'model' method: the paper's painted CFRP laminate (quadrupole) or a bare adiabatic slab.",
+    model: Literal["auto", "slab", "quadrupole_paper_cfrp"] = Field(
+        default="auto",
+        description="Forward model of every method (the reference-free reference, the C1 "
+        "calibration, the model table, the adequacy check): 'slab' is a homogeneous slab of "
+        "diffusivity_m2s driven by the record's excitation (losses/lag when fitted); "
+        "'quadrupole_paper_cfrp' the paper's painted CFRP laminate; 'auto': slab when "
+        "diffusivity_m2s is given, else the paper laminate.",
     )
     diffusivity_m2s: float | None = Field(
         default=None,
         gt=0,
-        description="Through-thickness diffusivity in m^2/s; default: the laminate's "
-        "(required for model='adiabatic_slab').",
+        description="Through-thickness diffusivity in m^2/s, used by every method; default: "
+        "the paper laminate's (model='quadrupole_paper_cfrp'), required for model='slab'.",
     )
-    c1: float = Field(
-        default=1.82,
+    excitation: Literal["flash", "pulse", "step"] | None = Field(
+        default=None,
+        description="How the record was heated; default: from the file (pyThermoNDT "
+        "ExcitationSignal/SimulationParameter, our HDF5/NPZ/MAT pulse fields). 'step': on from "
+        "the heating start to the end of the record, or for pulse_s.",
+    )
+    pulse_s: float | None = Field(
+        default=None, gt=0, description="Pulse length / step on-time, s; default: the file's."
+    )
+    lag_s: float | None = Field(
+        default=None,
+        ge=0,
+        description="First-order lag of the absorbed flux, s; default 0 for the slab (an "
+        "ideal source, as in a simulation or a flash), 0.3 s (a halogen lamp) for the paper "
+        "laminate; fitted when fit_material and the excitation is a pulse or step.",
+    )
+    fit_material: bool = Field(
+        default=False,
+        description="Fit the slab's free parameters (diffusion time, losses as a Biot number, "
+        "lamp lag) on the sound reference area's mean curve (thermal.material_fit); the "
+        "diffusivity too when nominal_thickness_m is given.",
+    )
+    nominal_thickness_m: float | None = Field(
+        default=None,
         gt=0,
-        description="Blind-frequency constant C1 (1.82, the PPT literature value). With "
-        "window='from_pulse_start' the ideal 1-D value is pi/2 = 1.571 for any pulse; "
-        "calibrate_c1 gives 1.616 for the paper's laminate and sequence.",
+        description="Known wall thickness of the sound reference, m. With fit_material the "
+        "diffusivity is fitted from it (alpha = L^2 / tau); with reference (and no fit) the "
+        "reference's own curve becomes the model's input, so the lamp's real time course "
+        "(warm-up, drift over a long step) is taken from the data, not assumed.",
+    )
+    c1: float | None = Field(
+        default=None,
+        gt=0,
+        description="Blind-frequency constant C1; default: pi/2 for the window from the pulse "
+        "start (exact for the 1-D slab and any pulse), 1.82 (the PPT literature value) for the "
+        "cooling window.",
     )
     calibrate_c1: bool = Field(
-        default=False, description="Replace c1 by the value that makes the model exact."
+        default=False,
+        description="Replace c1 by the value that makes the model exact, fitted only over the "
+        "thicknesses this record resolves (thermal.thickness.blind.resolvable_thicknesses).",
     )
     reference: tuple[int, int, int, int] | None = Field(
         default=None,
         description="Sound reference area (x0, y0, x1, y1) in pixels, exclusive ends; "
-        "default: reference-free against the model's semi-infinite phase.",
+        "default: reference-free (the model's semi-infinite phase), and for defects and the "
+        "material fit the sound area estimated automatically.",
     )
     cold_frames: int = Field(default=40, ge=0, description="Cold frames averaged (40).")
     window: Literal["auto", "cooling", "from_pulse_start"] = Field(
         default="auto",
         description="PPT window start: 'cooling' after the pulse end (classic PPT); "
-        "'from_pulse_start' with the heating included, so the lamp input cancels in the phase "
-        "contrast (C1 ~ pi/2 for any pulse length; needs extension='hold'); 'auto' (default): "
-        "from_pulse_start for method='blind', cooling for method='model'.",
+        "'from_pulse_start' with the heating included, so the input cancels in the phase "
+        "contrast; 'auto': from_pulse_start for the blind method and for step heating (there "
+        "is no cooling), cooling for the model method.",
     )
     window_start_s: float | None = Field(
         default=None, description="Analysis window start after the pulse start, s."
@@ -61,24 +113,53 @@ class AnalysisOptionsModel(Frozen):
     )
     smoothing_frames: int = Field(default=0, ge=0, description="Moving-average length, frames.")
     zero_pad_factor: int = Field(default=4, ge=1, le=16, description="FFT length / window length.")
-    extension: Literal["periodic", "hold"] = Field(
-        default="hold",
-        description="'hold' extends the record by its last level (no wrap-around jump); "
-        "'periodic' is the plain DFT.",
+    extension: Literal["auto", "periodic", "hold"] = Field(
+        default="auto",
+        description="'periodic' is the plain DFT (pyThermoNDT's phase, to < 1e-5 rad); 'hold' "
+        "extends the record by its last level, approaching the transform over [0, inf) that "
+        "the blind theory with C1 = pi/2 assumes. 'auto': hold for a window from the pulse "
+        "start, periodic for the cooling (the model table sees the same truncation, and the "
+        "phase stays the peer's; bench/bench_processing.py measures both).",
     )
     fft_window: Literal["rect", "hann", "hamming", "blackman", "tukey"] = Field(
         default="rect", description="Taper applied before the FFT."
     )
-    min_thickness_m: float = Field(
-        default=0.8e-3, gt=0, description="Lower limit: thinner is flagged (delamination/crack), m."
+    min_thickness_m: float | None = Field(
+        default=None,
+        gt=0,
+        description="The part's design minimum, m: resolved walls thinner are flagged 'thin'; "
+        "default: none (a guessed limit flags real walls).",
     )
     grid_min_m: float = Field(default=0.15e-3, gt=0, description="Model table lower end, m.")
     grid_max_m: float = Field(default=10e-3, gt=0, description="Model table upper end, m.")
     grid_size: int = Field(default=240, ge=3, le=5000, description="Model table entries.")
-    lag_s: float = Field(default=0.3, ge=0, description="Lamp lag time constant for the model, s.")
-    pulse_s: float | None = Field(
-        default=None, gt=0, description="Pulse length, s; default: from the file or detected."
+    max_misfit: float = Field(
+        default=0.02,
+        gt=0,
+        description="Adequacy check: a pixel whose time-domain residual against the 1-D model "
+        "exceeds this share of its signal (and 3x its noise) is 'unresolved' (model_misfit). "
+        "0.02: the simulated plates of pyThermoNDT fit to 1.0-1.7 %, the one with losses "
+        "(example-data2) misfits by 2.6-3.2 %.",
     )
+    defect_threshold: float = Field(
+        default=3.0,
+        gt=0,
+        description="Defect rule: robust z of the phase delay against the sound area above "
+        "this is a defect (3: 0.13 % of a Gaussian sound area).",
+    )
+    defect_smoothing_px: float = Field(
+        default=3.0, ge=0, description="Gaussian smoothing of the defect phase image, px."
+    )
+
+
+class ExcitationSignalModel(Frozen):
+    """The excitation the analysis used."""
+
+    kind: Literal["flash", "pulse", "step"]
+    start_s: float = Field(description="Heating start on the file's time axis, s.")
+    duration_s: float | None = Field(description="Pulse length / step on-time, s (None: all).")
+    lag_s: float = Field(description="First-order lag of the absorbed flux, s.")
+    source: Literal["metadata", "user", "detected"]
 
 
 class PulseModel(Frozen):
@@ -93,37 +174,91 @@ class PulseModel(Frozen):
     window: Literal["cooling", "from_pulse_start"] = Field(
         default="cooling", description="Where the analysis window started (resolved option)."
     )
+    extension: Literal["periodic", "hold"] = Field(
+        default="periodic", description="Resolved PPT extension."
+    )
+
+
+class MaterialModel(Frozen):
+    """Material of the forward model (fitted values when ``fitted``)."""
+
+    model: Literal["slab", "quadrupole_paper_cfrp", "slab_relative_to_reference"] = Field(
+        description="'slab_relative_to_reference': the sound reference's own curve is the "
+        "input of a slab model (thermal.slab.reference_forward)."
+    )
+    diffusivity_m2s: float
+    biot: float = Field(default=0.0, description="Losses h L / k on both faces (0: adiabatic).")
+    lag_s: float = Field(default=0.0, description="Lag of the absorbed flux, s.")
+    fitted: bool = False
+    sound_thickness_m: float | None = Field(
+        default=None, description="sqrt(alpha tau) of the fitted sound reference, m."
+    )
+    fit_misfit: float | None = Field(
+        default=None, description="rms residual / rms signal of the fit on the sound area."
+    )
 
 
 class ThicknessSummaryModel(Frozen):
-    """Pixel counts per flag and statistics of the resolved thickness (mm for people)."""
+    """Pixel counts per flag and per reason, statistics of the OK thickness (mm for people)."""
 
     method: str
     pixels: int
     ok: int
-    delamination: int
-    crack: int
+    thin: int
+    defect: int
     unresolved: int
+    reasons: dict[str, int] = Field(description="Pixels per reason code (flags.npy's why).")
     median_mm: float | None
     p05_mm: float | None
     p95_mm: float | None
     mean_confidence: float
+    median_misfit: float | None = Field(
+        default=None, description="Median adequacy misfit (rms residual / rms signal)."
+    )
+    flag_codes: dict[str, str] = Field(
+        default_factory=dict, description="flags.npy value -> flag name."
+    )
+    reason_codes: dict[str, str] = Field(
+        default_factory=dict, description="reasons.npy value -> reason name."
+    )
+
+
+class DefectRegionModel(Frozen):
+    """One connected defect region."""
+
+    pixels: int
+    centroid_px: tuple[float, float] = Field(description="(x, y) in pixels.")
+    depth_m: float | None = Field(description="From its blind frequency, m (None: unresolved).")
+
+
+class DefectSummaryModel(Frozen):
+    """The defect map (``defects.npy``, ``defect_score.npy``) in numbers."""
+
+    pixels: int
+    threshold: float
+    bin_freq_hz: float = Field(description="Frequency of the phase image scored, Hz.")
+    reference: Literal["box", "estimated"]
+    regions: list[DefectRegionModel]
 
 
 class AnalysisResultModel(Frozen):
-    """Summary of an analysis (the arrays are artifacts: phase.npy, thickness_m.npy)."""
+    """Summary of an analysis (the arrays are artifacts: phase.npy, thickness_m.npy, ...)."""
 
+    kind: Literal["analysis"] = "analysis"
     shape: tuple[int, int] = Field(description="Image size (h, w) in pixels.")
     frame_rate_hz: float
     cold_frames_used: int
+    excitation: ExcitationSignalModel
     pulse: PulseModel
     n_fft: int = Field(description="FFT length after zero padding.")
     df_hz: float = Field(description="Frequency spacing 1/(n_fft*dt), Hz.")
     max_freq_hz: float = Field(description="Highest frequency kept, Hz.")
     display_freq_hz: float = Field(description="Frequency of the exported phase image, Hz.")
+    material: MaterialModel
     diffusivity_m2s: float
     c1: float
     reference: tuple[int, int, int, int] | None
     thickness: ThicknessSummaryModel
+    defects: DefectSummaryModel
     median_blind_freq_hz: float | None = Field(default=None, description="Blind method only.")
     seconds: float = Field(description="Wall time of the analysis, s.")

@@ -1,33 +1,59 @@
-"""``analyse(thermogram, options)``: preprocessing, PPT and a thickness map in one call.
+"""``analyse(thermogram, options)``: preprocessing, PPT, thickness, adequacy and defects.
 
-Used by the CLI (``thermoplan analyse``) and the service's ``analysis`` job kind.
+Used by the CLI (``thermoplan analyse``) and the service's ``analysis`` job kind. ``options``
+is :class:`api_schemas.analysis.AnalysisOptionsModel` itself; its ``auto`` values are resolved
+by :mod:`thermal.analysis_options`.
+
+Order: the excitation (file or user) fixes the window; the defect detector runs on the plain
+FFT of that window (it needs no model); the material is the user's or is fitted on the sound
+area (the reference box, or the pixels the detector left sound); the thickness method runs
+with the resulting forward model; the adequacy check marks the pixels that model does not
+describe ``unresolved``; defects override every other flag.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
-from typing import Literal
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from api_schemas.analysis import (
     AnalysisOptionsModel,
     AnalysisResultModel,
+    DefectRegionModel,
+    DefectSummaryModel,
+    ExcitationSignalModel,
     PulseModel,
     ThicknessSummaryModel,
 )
+from thermal.adequacy import Adequacy, model_adequacy
+from thermal.analysis_options import (
+    Extension,
+    Material,
+    Window,
+    resolved_c1,
+    resolved_extension,
+    resolved_heating,
+    resolved_material,
+    resolved_window,
+)
+from thermal.defects import DefectMap, DefectOptions, detect_defects
 from thermal.errors import AnalysisError
-from thermal.ppt import PPTOptions, PPTResult, ppt_sequence
+from thermal.heating import Heating
+from thermal.material_fit import SlabParameters, fit_slab
+from thermal.ppt import PPTOptions, PPTResult, ppt, ppt_sequence
 from thermal.preprocess import CoolingSequence, PreprocessOptions, cooling_sequence
+from thermal.slab import reference_forward
 from thermal.thermogram import Thermogram
 from thermal.thickness import (
-    OK,
+    DEFECT,
+    UNRESOLVED,
     Forward,
+    Reason,
     ThicknessLimits,
     ThicknessMap,
-    adiabatic_slab_forward,
     blind_frequency_thickness,
     build_phase_table,
     calibrate_c1,
@@ -35,59 +61,20 @@ from thermal.thickness import (
     model_thickness,
     phase_noise,
     pulse_notch_mask,
-    quadrupole_forward,
+    resolvable_thicknesses,
 )
+from thermal.thickness.time_fit import time_domain_thickness
 
-__all__ = ["AnalysisOptions", "AnalysisResult", "analyse"]
+__all__ = ["AnalysisResult", "analyse"]
 
 Progress = Callable[[str, float, str], None]
 
 # A plate this thick is semi-infinite for any record shorter than an hour (L^2/alpha ~ 6000 s).
 _SEMI_INFINITE_M = 50e-3
-# Thicknesses at which C1 is calibrated (the paper's 1-5 mm walls).
-_C1_CALIBRATION_M = (1e-3, 2e-3, 3e-3, 4e-3, 5e-3)
-
-
-@dataclass(frozen=True)
-class AnalysisOptions:
-    """Options of :func:`analyse`; each default and unit is documented on
-    :class:`api_schemas.analysis.AnalysisOptionsModel` (the same fields)."""
-
-    method: Literal["blind", "model"] = "blind"  # the paper's method
-    model: Literal["quadrupole_paper_cfrp", "adiabatic_slab"] = "quadrupole_paper_cfrp"
-    diffusivity_m2s: float | None = None  # None: the laminate's effective value
-    c1: float = 1.82  # literature value for the PPT blind frequency
-    calibrate_c1: bool = False  # keep the paper's constant unless asked
-    reference: tuple[int, int, int, int] | None = None  # None: reference-free
-    cold_frames: int = 40  # the paper's sequence
-    # "auto": from the pulse start for the blind method (the lamp input cancels in the phase
-    # contrast, so C1 ~ pi/2 whatever the pulse), the cooling for the model method (its table
-    # sees the same window either way; the cooling is the validated setting).
-    window: Literal["auto", "cooling", "from_pulse_start"] = "auto"
-    window_start_s: float | None = None
-    window_end_s: float | None = None
-    smoothing_frames: int = 0
-    zero_pad_factor: int = 4  # 4x finer bins: the blind frequency is interpolated less
-    extension: Literal["periodic", "hold"] = "hold"  # records rarely cool down fully
-    fft_window: Literal["rect", "hann", "hamming", "blackman", "tukey"] = "rect"
-    min_thickness_m: float = 0.8e-3
-    grid_min_m: float = 0.15e-3  # above the 0.11 mm paint of the paper's laminate
-    grid_max_m: float = 10e-3
-    grid_size: int = 240  # ~40 um steps; segment projection refines between them
-    lag_s: float = 0.3  # halogen lamp (thermal.excitation)
-    pulse_s: float | None = None
-
-    @classmethod
-    def from_schema(cls, model: AnalysisOptionsModel) -> AnalysisOptions:
-        """Options from the API model (same field names)."""
-        return cls(**{f.name: getattr(model, f.name) for f in fields(cls)})
-
-    @property
-    def resolved_window(self) -> Literal["cooling", "from_pulse_start"]:
-        """The window "auto" stands for with this method."""
-        if self.window == "auto":
-            return "from_pulse_start" if self.method == "blind" else "cooling"
-        return self.window
+# A wall is resolved when its diffusion time is at most this many record lengths.
+_MAX_WINDOWS = 4.0
+# Thicknesses of the adequacy grid of the blind method (curves interpolated between them).
+_ADEQUACY_GRID = 96
 
 
 @dataclass(frozen=True)
@@ -98,25 +85,39 @@ class AnalysisResult:
     blind frequency (blind method) or the bin of largest spatial phase spread (model method).
     """
 
-    options: AnalysisOptions
+    options: AnalysisOptionsModel
+    heating: Heating
+    window: Window
+    extension: Extension
     sequence: CoolingSequence
     ppt: PPTResult
     thickness: ThicknessMap
+    defects: DefectMap
+    adequacy: Adequacy
+    material: Material
     display_phase: np.ndarray
     display_freq_hz: float
-    diffusivity_m2s: float
     c1: float
     frame_rate_hz: float
     seconds: float
 
     def to_schema(self) -> AnalysisResultModel:
-        seq = self.sequence
-        fb = self.thickness.blind_freq_hz
-        ok_fb = fb[np.isfinite(fb) & (self.thickness.flags == OK)] if fb is not None else None
+        """The result's summary (the only conversion of an analysis result)."""
+        seq, tm, h = self.sequence, self.thickness, self.heating
+        fb = tm.blind_freq_hz
+        ok_fb = fb[np.isfinite(fb) & (tm.flags == 0)] if fb is not None else None
+        misfit = self.adequacy.misfit[np.isfinite(self.adequacy.misfit)]
         return AnalysisResultModel(
             shape=(int(self.display_phase.shape[0]), int(self.display_phase.shape[1])),
             frame_rate_hz=self.frame_rate_hz,
             cold_frames_used=seq.cold_frames_used,
+            excitation=ExcitationSignalModel(
+                kind=h.kind,
+                start_s=h.start_s,
+                duration_s=h.duration_s,
+                lag_s=self.material.lag_s,
+                source=h.source,
+            ),
             pulse=PulseModel(
                 start_s=seq.pulse.start_s,
                 window_start_s=float(seq.times_s[0]),
@@ -124,16 +125,30 @@ class AnalysisResult:
                 frames=int(seq.times_s.size),
                 source=seq.pulse.source,
                 step_heating=seq.pulse.step,
-                window=self.options.resolved_window,
+                window=self.window,
+                extension=self.extension,
             ),
             n_fft=self.ppt.n_fft,
             df_hz=self.ppt.df_hz,
             max_freq_hz=float(self.ppt.freqs_hz[-1]),
             display_freq_hz=self.display_freq_hz,
-            diffusivity_m2s=self.diffusivity_m2s,
+            material=self.material.to_schema(),
+            diffusivity_m2s=self.material.diffusivity_m2s,
             c1=self.c1,
             reference=self.options.reference,
-            thickness=ThicknessSummaryModel(**self.thickness.summary()),
+            thickness=ThicknessSummaryModel(
+                **tm.summary(), median_misfit=float(np.median(misfit)) if misfit.size else None
+            ),
+            defects=DefectSummaryModel(
+                pixels=int(self.defects.defects.sum()),
+                threshold=self.options.defect_threshold,
+                bin_freq_hz=self.defects.bin_freq_hz,
+                reference="box" if self.options.reference is not None else "estimated",
+                regions=[
+                    DefectRegionModel(pixels=r.pixels, centroid_px=r.centroid_px, depth_m=r.depth_m)
+                    for r in self.defects.regions
+                ],
+            ),
             median_blind_freq_hz=float(np.median(ok_fb))
             if ok_fb is not None and ok_fb.size
             else None,
@@ -141,119 +156,272 @@ class AnalysisResult:
         )
 
 
-def _forward(opts: AnalysisOptions, pulse_s: float) -> tuple[Forward, float]:
-    """The forward model and the diffusivity to use with it."""
-    if opts.model == "adiabatic_slab":
-        if opts.diffusivity_m2s is None:
-            raise AnalysisError("model='adiabatic_slab' needs diffusivity_m2s (m^2/s, > 0)")
-        return adiabatic_slab_forward(opts.diffusivity_m2s, pulse_s), opts.diffusivity_m2s
-    from thermal.boundary import Boundary
-    from thermal.excitation import Excitation
-    from thermal.laminate import paper_cfrp
-
-    lam = paper_cfrp()
-    exc = Excitation(pulse_s=pulse_s, lag_s=opts.lag_s, enforce_bounds=False)
-    alpha = opts.diffusivity_m2s or lam.diffusivity_through_m2s
-    return quadrupole_forward(lam, exc, Boundary()), alpha
+def _check(opts: AnalysisOptionsModel) -> None:
+    if opts.grid_min_m >= opts.grid_max_m:
+        raise AnalysisError(
+            f"--grid-min-m ({opts.grid_min_m}) must be below --grid-max-m ({opts.grid_max_m})"
+        )
+    if opts.nominal_thickness_m is not None and not (opts.fit_material or opts.reference):
+        raise AnalysisError(
+            "--nominal-thickness-m needs --fit-material or --reference (the sound area it is "
+            "the thickness of)"
+        )
 
 
-def _pulse_length(thermogram: Thermogram, seq: CoolingSequence, opts: AnalysisOptions) -> float:
-    if opts.pulse_s is not None:
-        return opts.pulse_s
-    if thermogram.pulse_s is not None:
-        return thermogram.pulse_s
-    return max(seq.pulse.end_s - seq.pulse.start_s, seq.dt_s)
+def _box_mask(shape: tuple[int, int], box: tuple[int, int, int, int]) -> np.ndarray:
+    x0, y0, x1, y1 = box
+    h, w = shape
+    if not (0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h):
+        raise AnalysisError(
+            f"--reference {x0},{y0},{x1},{y1} must satisfy 0 <= x0 < x1 <= {w} and "
+            f"0 <= y0 < y1 <= {h} (pixels, exclusive ends)"
+        )
+    mask = np.zeros(shape, dtype=bool)
+    mask[y0:y1, x0:x1] = True
+    return mask
+
+
+def _sound_curve(seq: CoolingSequence, sound: np.ndarray) -> np.ndarray:
+    """Median rise (n,) over the sound pixels (h, w) bool."""
+    n = seq.frames.shape[0]
+    return np.asarray(np.median(seq.frames.reshape(n, -1)[:, sound.ravel()], axis=1), np.float64)
+
+
+def _fit_material(
+    seq: CoolingSequence,
+    heating: Heating,
+    material: Material,
+    sound: np.ndarray,
+    opts: AnalysisOptionsModel,
+) -> Material:
+    """Slab parameters fitted on the sound area's median curve (thermal.material_fit)."""
+    if material.model != "slab":
+        raise AnalysisError("--fit-material fits the slab model: give --diffusivity-m2s")
+    free: tuple[str, ...] = ("diffusion_time_s", "biot")
+    if heating.kind != "flash":
+        free = (*free, "lag_s")
+    tau0 = (
+        opts.nominal_thickness_m**2 / material.diffusivity_m2s
+        if opts.nominal_thickness_m is not None
+        else 0.5 * float(seq.times_s[-1])
+    )
+    fit = fit_slab(
+        seq.times_s,
+        _sound_curve(seq, sound),
+        replace(heating, start_s=0.0),
+        SlabParameters(tau0, 1e-3, max(material.lag_s, 1e-3)),
+        free=free,
+    )
+    tau = fit.parameters.diffusion_time_s
+    alpha = material.diffusivity_m2s
+    if opts.nominal_thickness_m is not None:
+        alpha = opts.nominal_thickness_m**2 / tau
+    return Material(
+        "slab",
+        alpha,
+        biot=fit.parameters.biot,
+        lag_s=fit.parameters.lag_s if "lag_s" in free else material.lag_s,
+        fitted=True,
+        sound_thickness_m=float(np.sqrt(alpha * tau)),
+        fit_misfit=fit.misfit,
+    )
+
+
+def _blind(
+    seq: CoolingSequence,
+    res: PPTResult,
+    forward: Forward,
+    alpha: float,
+    c1: float,
+    ppt_opts: PPTOptions,
+    heating: Heating,
+    opts: AnalysisOptionsModel,
+) -> tuple[ThicknessMap, float]:
+    """Blind-frequency map and the C1 used (calibrated over resolvable walls when asked)."""
+    # A window holding the heating: skip the bins at the zeros of the pulse spectrum.
+    holds_heating = seq.pulse.end_index > seq.pulse.start_index and seq.times_s[0] < heating.pulse_s
+    valid = pulse_notch_mask(res.freqs_hz, heating.pulse_s) if holds_heating else None
+    ref = None
+    if opts.reference is None or opts.calibrate_c1:
+        ref = model_phase(forward, _SEMI_INFINITE_M, seq.times_s, seq.dt_s, ppt_opts)
+    if opts.calibrate_c1:
+        assert ref is not None
+        span = float(seq.times_s[-1] - seq.times_s[0])
+        walls = resolvable_thicknesses(alpha, span, seq.dt_s, heating.pulse_s)
+        c1 = calibrate_c1(
+            forward, walls, alpha, seq.times_s, seq.dt_s, ref, ppt_opts, valid_bins=valid
+        )
+    tm = blind_frequency_thickness(
+        res,
+        alpha,
+        reference=opts.reference,
+        reference_phase_rad=None if opts.reference is not None else ref,
+        c1=c1,
+        limits=ThicknessLimits(min_m=opts.min_thickness_m),
+        valid_bins=valid,
+    )
+    return tm, c1
+
+
+def _beyond_window(tm: ThicknessMap, alpha: float, window_s: float) -> ThicknessMap:
+    """Walls whose diffusion time L^2/alpha exceeds four records are unresolved.
+
+    The rear wall shows in a flash response once t > L^2 / (4 alpha) (the first image
+    source adds 2 exp(-L^2 / (alpha t)) > 3.7 %); a thicker wall's number is extrapolation.
+    """
+    beyond = np.isfinite(tm.thickness_m) & (tm.thickness_m**2 / alpha > _MAX_WINDOWS * window_s)
+    if not beyond.any():
+        return tm
+    flags, reasons = tm.flags.copy(), tm.reasons.copy()
+    flags[beyond] = UNRESOLVED
+    reasons[beyond] = Reason.NO_CONTRAST
+    return tm.with_flags(flags, reasons)
+
+
+def _merge_flags(tm: ThicknessMap, adequacy: Adequacy, defects: DefectMap) -> ThicknessMap:
+    """Misfitting pixels become unresolved; detected defects override every flag."""
+    flags, reasons = tm.flags.copy(), tm.reasons.copy()
+    misfit = adequacy.fails & (reasons < Reason.NO_CONTRAST)
+    flags[misfit] = UNRESOLVED
+    reasons[misfit] = Reason.MODEL_MISFIT
+    flags[defects.defects] = DEFECT
+    reasons[defects.defects] = Reason.DEFECT_CONTRAST
+    return tm.with_flags(flags, reasons)
+
+
+def _display(res: PPTResult, tm: ThicknessMap) -> int:
+    """Bin of the exported phase image."""
+    fb = tm.blind_freq_hz
+    if fb is not None:
+        good = fb[np.isfinite(fb) & (fb > 0)]
+        return res.bin_of(float(np.median(good))) if good.size else 1
+    # Largest image structure over pixel noise: the phase image that shows most.
+    spread = res.phase[1:].reshape(res.phase.shape[0] - 1, -1).std(axis=1)
+    return int(np.argmax(spread / (phase_noise(res.phase)[1:] + 1e-12))) + 1
 
 
 def analyse(
-    thermogram: Thermogram, options: AnalysisOptions | None = None, progress: Progress | None = None
+    thermogram: Thermogram,
+    options: AnalysisOptionsModel | None = None,
+    progress: Progress | None = None,
 ) -> AnalysisResult:
-    """Cold-frame subtraction, PPT and thickness map of ``thermogram``.
+    """Cold-frame subtraction, PPT, thickness, adequacy and defect maps of ``thermogram``.
 
     Raises
     ------
     AnalysisError
-        Options out of range, too short a window, or no forward model for the method.
+        Options out of range (the message names the CLI flag), too short a window, no
+        excitation known, or no forward model for the method.
     """
-    opts = options or AnalysisOptions()
+    opts = options or AnalysisOptionsModel()
     report = progress or (lambda _s, _f, _m: None)
     t0 = time.perf_counter()
-    if opts.grid_min_m >= opts.grid_max_m:
-        raise AnalysisError("grid_min_m must be < grid_max_m")
-    report("preprocess", 0.0, "cold frames, pulse, window")
-    seq = cooling_sequence(
-        thermogram,
-        PreprocessOptions(
-            cold_frames=opts.cold_frames,
-            window=opts.resolved_window,
-            window_start_s=opts.window_start_s,
-            window_end_s=opts.window_end_s,
-            smoothing_frames=opts.smoothing_frames,
-        ),
+    _check(opts)
+    if opts.reference is not None:
+        _box_mask(thermogram.shape, opts.reference)  # checked before any work
+    heating = resolved_heating(thermogram, opts)
+    window = resolved_window(opts, heating)
+    extension = resolved_extension(opts, window)
+    report("preprocess", 0.0, f"{heating.kind} heating, {window} window")
+    pre = PreprocessOptions(
+        cold_frames=opts.cold_frames,
+        window=window,
+        window_start_s=opts.window_start_s,
+        window_end_s=opts.window_end_s,
+        smoothing_frames=opts.smoothing_frames,
     )
-    pulse_s = _pulse_length(thermogram, seq, opts)
-    forward, alpha = _forward(opts, pulse_s)
-    # Bins above the blind frequency of half the lower limit carry no thickness information.
-    f_max = alpha * (2.0 * max(opts.c1, 1.82) / opts.min_thickness_m) ** 2 / np.pi
+    seq = cooling_sequence(thermogram, pre, heating)
+    material = resolved_material(opts)
+    c1 = resolved_c1(opts, window)
+    # Bins above the blind frequency of the table's thinnest wall carry no information.
+    f_max = material.diffusivity_m2s * (2.0 * max(c1, 1.82) / opts.grid_min_m) ** 2 / np.pi
+    report("defects", 0.1, "phase contrast against the sound area")
+    # The detector scores the plain FFT of the cooling wherever there is one (the peer's
+    # image); a window from the pulse start adds the heating's own phase to every pixel.
+    cool = seq.pulse.end_index - seq.pulse.start_index if window == "from_pulse_start" else 0
+    if seq.frames.shape[0] - cool < 8:
+        cool = 0
+    plain = ppt(seq.frames[cool:], seq.dt_s, PPTOptions(max_freq_hz=f_max, window=opts.fft_window))
+    defect_opts = DefectOptions(
+        smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold
+    )
+    defects = detect_defects(
+        plain,
+        reference=opts.reference,
+        options=defect_opts,
+        diffusivity_m2s=material.diffusivity_m2s,
+        c1=c1,
+    )
+    if opts.fit_material:
+        report("material", 0.2, "fitting the slab on the sound area")
+        sound = (
+            _box_mask(thermogram.shape, opts.reference)
+            if opts.reference is not None
+            else ~defects.defects
+        )
+        material = _fit_material(seq, heating, material, sound, opts)
+    forward = material.forward(heating)
+    if opts.reference is not None and opts.nominal_thickness_m is not None:
+        if opts.fit_material or material.model != "slab":
+            raise AnalysisError(
+                "--reference with --nominal-thickness-m makes the sound area the model's input; "
+                "it needs the slab (--diffusivity-m2s) and no --fit-material"
+            )
+        forward = reference_forward(
+            seq.times_s,
+            _sound_curve(seq, _box_mask(thermogram.shape, opts.reference)),
+            material.diffusivity_m2s,
+            opts.nominal_thickness_m,
+        )
+        material = replace(material, model="slab_relative_to_reference")
     ppt_opts = PPTOptions(
         window=opts.fft_window,
         zero_pad_factor=opts.zero_pad_factor,
         max_freq_hz=f_max,
-        extension=opts.extension,
+        extension=extension,
     )
-    report("ppt", 0.2, f"{seq.frames.shape[0]} frames, up to {f_max:.3g} Hz")
+    report("ppt", 0.3, f"{seq.frames.shape[0]} frames, up to {f_max:.3g} Hz")
     res = ppt_sequence(seq, ppt_opts)
-    limits = ThicknessLimits(min_m=opts.min_thickness_m)
     report("thickness", 0.5, opts.method)
-    c1 = opts.c1
     if opts.method == "blind":
-        # A window holding the heating: skip the bins at the zeros of the pulse spectrum.
-        holds_heating = seq.pulse.end_index > seq.pulse.start_index and seq.times_s[0] < pulse_s
-        valid = pulse_notch_mask(res.freqs_hz, pulse_s) if holds_heating else None
-        ref = None
-        if opts.reference is None or opts.calibrate_c1:
-            ref = model_phase(forward, _SEMI_INFINITE_M, seq.times_s, seq.dt_s, ppt_opts)
-        if opts.calibrate_c1:
-            assert ref is not None
-            c1 = calibrate_c1(
-                forward,
-                np.array(_C1_CALIBRATION_M),
-                alpha,
-                seq.times_s,
-                seq.dt_s,
-                ref,
-                ppt_opts,
-                valid_bins=valid,
-            )
-        tm = blind_frequency_thickness(
-            res,
-            alpha,
-            reference=opts.reference,
-            reference_phase_rad=None if opts.reference is not None else ref,
-            c1=c1,
-            limits=limits,
-            valid_bins=valid,
-        )
-        fb = tm.blind_freq_hz
-        assert fb is not None
-        good = fb[np.isfinite(fb) & (fb > 0)]
-        k = res.bin_of(float(np.median(good))) if good.size else 1
+        tm, c1 = _blind(seq, res, forward, material.diffusivity_m2s, c1, ppt_opts, heating, opts)
+        grid = np.geomspace(opts.grid_min_m, opts.grid_max_m, _ADEQUACY_GRID)
+    elif material.model == "slab_relative_to_reference":
+        grid = np.linspace(opts.grid_min_m, opts.grid_max_m, opts.grid_size)
+        limits = ThicknessLimits(min_m=opts.min_thickness_m)
+        tm = time_domain_thickness(seq.frames, seq.times_s, forward, grid, limits=limits)
     else:
         grid = np.linspace(opts.grid_min_m, opts.grid_max_m, opts.grid_size)
         table = build_phase_table(forward, grid, seq.times_s, seq.dt_s, ppt_opts)
-        tm = model_thickness(res, table, limits=limits)
-        # Largest image structure over pixel noise: the phase image that shows most.
-        spread = res.phase[1:].reshape(res.phase.shape[0] - 1, -1).std(axis=1)
-        k = int(np.argmax(spread / (phase_noise(res.phase)[1:] + 1e-12))) + 1
+        tm = model_thickness(res, table, limits=ThicknessLimits(min_m=opts.min_thickness_m))
+    tm = _beyond_window(tm, material.diffusivity_m2s, float(seq.times_s[-1]))
+    report("adequacy", 0.8, "time-domain residual against the model")
+    # Checked on the cooling where there is one (as the detector): during the heating the
+    # pulse's exact shape, which no thickness changes, would dominate the residual.
+    adequacy = model_adequacy(
+        seq.frames[cool:],
+        seq.times_s[cool:],
+        tm.thickness_m,
+        forward,
+        grid,
+        max_misfit=opts.max_misfit,
+    )
+    tm = _merge_flags(tm, adequacy, defects)
+    k = _display(res, tm)
     report("done", 1.0, "analysis finished")
     return AnalysisResult(
         options=opts,
+        heating=heating,
+        window=window,
+        extension=extension,
         sequence=seq,
         ppt=res,
         thickness=tm,
+        defects=defects,
+        adequacy=adequacy,
+        material=material,
         display_phase=res.phase[k],
         display_freq_hz=float(res.freqs_hz[k]),
-        diffusivity_m2s=float(alpha),
         c1=float(c1),
         frame_rate_hz=thermogram.frame_rate_hz,
         seconds=time.perf_counter() - t0,

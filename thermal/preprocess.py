@@ -14,6 +14,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from thermal.errors import AnalysisError
+from thermal.heating import Heating
 from thermal.thermogram import Thermogram
 
 __all__ = [
@@ -105,14 +106,40 @@ def frame_means(frames: np.ndarray) -> np.ndarray:
     return out
 
 
-def detect_pulse(thermogram: Thermogram, options: PreprocessOptions | None = None) -> PulseTiming:
-    """Pulse start and window start, from the metadata or from the mean frame signal.
+def _timing_of(thermogram: Thermogram, heating: Heating) -> PulseTiming:
+    """Timing of a known heating: the cooling starts at the first frame after its end."""
+    t = thermogram.times_s
+    start = int(np.searchsorted(t, heating.start_s - 1e-9))
+    source: Literal["metadata", "detected"] = (
+        "metadata" if heating.source in ("metadata", "user") else "detected"
+    )
+    end_s = heating.start_s + heating.pulse_s
+    if heating.heats_to_the_end or (heating.kind == "step" and end_s >= t[-1]):
+        return PulseTiming(start, start, heating.start_s, float(t[start]), source, True)
+    # A flash: the first frame after it; a pulse: the first frame at or after its end.
+    end = int(np.searchsorted(t, end_s + 1e-9 if heating.kind == "flash" else end_s - 1e-9))
+    if end >= thermogram.n_frames:
+        raise AnalysisError(
+            f"the heating ends at {end_s:.4g} s, after the last frame ({t[-1]:.4g} s): "
+            "give --excitation step for a record that is still heating"
+        )
+    return PulseTiming(start, end, heating.start_s, float(t[end]), source)
+
+
+def detect_pulse(
+    thermogram: Thermogram,
+    options: PreprocessOptions | None = None,
+    heating: Heating | None = None,
+) -> PulseTiming:
+    """Pulse start and window start: from ``heating``, the metadata or the mean frame signal.
 
     Detection: the heating starts one frame before the mean rise first exceeds
     ``start_fraction`` of its peak; the cooling starts at the peak frame. A peak in the last
     5 % of the record means step heating: the window then starts at the heating start.
     """
     opts = options or PreprocessOptions()
+    if heating is not None:
+        return _timing_of(thermogram, heating)
     t = thermogram.times_s
     if opts.use_metadata_pulse and thermogram.pulse_start_s is not None:
         start = int(np.searchsorted(t, thermogram.pulse_start_s - 1e-9))
@@ -136,7 +163,9 @@ def detect_pulse(thermogram: Thermogram, options: PreprocessOptions | None = Non
 
 
 def cooling_sequence(
-    thermogram: Thermogram, options: PreprocessOptions | None = None
+    thermogram: Thermogram,
+    options: PreprocessOptions | None = None,
+    heating: Heating | None = None,
 ) -> CoolingSequence:
     """Cold-frame subtraction, window selection and optional smoothing (see the module doc).
 
@@ -148,7 +177,7 @@ def cooling_sequence(
     opts = options or PreprocessOptions()
     if opts.cold_frames < 0 or opts.smoothing_frames < 0:
         raise AnalysisError("cold_frames and smoothing_frames must be >= 0")
-    pulse = detect_pulse(thermogram, opts)
+    pulse = detect_pulse(thermogram, opts, heating)
     t_rel = thermogram.times_s - pulse.start_s
     if opts.window not in ("cooling", "from_pulse_start"):
         raise AnalysisError(f"window must be 'cooling' or 'from_pulse_start'; got {opts.window!r}")

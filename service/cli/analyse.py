@@ -1,72 +1,158 @@
-"""``thermoplan analyse THERMOGRAM --out DIR``: PPT phase and thickness maps of a recording."""
+"""``thermoplan analyse THERMOGRAM --out DIR``: thickness, defect and phase maps of a recording.
+
+Every option maps to a field of :class:`api_schemas.analysis.AnalysisOptionsModel` (the flag is
+the field name with dashes); its validation is the model's, and every error names the flag.
+"""
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import typer
+from matplotlib.figure import Figure
+from pydantic import ValidationError
 
-__all__ = ["register", "write_outputs"]
+from api_schemas.analysis import AnalysisOptionsModel
+from thermal.analysis import AnalysisResult, analyse
+from thermal.errors import ThermalError
+from thermal.io import read_thermogram
+
+__all__ = ["flag_of", "register", "write_outputs"]
+
+HELP = """Cold-frame subtraction, PPT, wall thickness, model-adequacy and defect maps.
+
+Writes phase.npy, thickness_m.npy, confidence.npy, flags.npy (0 ok, 1 thin, 2 defect,
+3 unresolved), reasons.npy, defects.npy, defect_score.npy, phase.png, thickness.png,
+defects.png and summary.json (flag and reason counts, excitation, material, defects).
+
+Which options matter:
+
+- every method: --excitation / --pulse-s (when the file does not say), --diffusivity-m2s
+  (the slab model; without it the paper's CFRP laminate), --reference, --cold-frames.
+
+- --method model (default): --grid-min-m / --grid-max-m / --grid-size (the model table),
+  --fit-material (losses, lag and diffusion time fitted on the sound area),
+  --nominal-thickness-m (with --reference: the sound area's curve becomes the model input;
+  with --fit-material: the diffusivity is fitted), --max-misfit (adequacy check).
+
+- --method blind: --c1 (default pi/2 from the pulse start, 1.82 for the cooling),
+  --calibrate-c1, --window, --extension, --zero-pad-factor.
+
+- defects: --defect-threshold, --defect-smoothing-px.
+"""
+
+
+def flag_of(field: str) -> str:
+    """The CLI flag of an options field (``min_thickness_m`` -> ``--min-thickness-m``)."""
+    return "--" + field.replace("_", "-")
+
+
+_FIELD_NAMES = sorted((*AnalysisOptionsModel.model_fields, "frame_rate_hz"), key=len, reverse=True)
+_FIELD_RE = re.compile(r"\b(" + "|".join(re.escape(f) for f in _FIELD_NAMES) + r")\b")
+
+
+def _with_flags(message: str) -> str:
+    """A library message with its Python argument names written as the CLI flags."""
+    return _FIELD_RE.sub(lambda m: flag_of(m.group(1)), message)
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(code=2)
 
 
 def _parse_box(text: str | None) -> tuple[int, int, int, int] | None:
     if text is None:
         return None
     parts = text.split(",")
-    if len(parts) != 4:
-        raise typer.BadParameter("expected x0,y0,x1,y1 (pixels)", param_hint="--reference")
     try:
+        if len(parts) != 4:
+            raise ValueError
         x0, y0, x1, y1 = (int(p) for p in parts)
     except ValueError as exc:
-        raise typer.BadParameter("x0,y0,x1,y1 must be integers", param_hint="--reference") from exc
+        raise _fail(f"--reference: expected x0,y0,x1,y1 in integer pixels; got {text!r}") from exc
     return x0, y0, x1, y1
 
 
-def _save_png(path: Path, image: np.ndarray, title: str, label: str, cmap: str) -> None:
-    import matplotlib
+def _options(values: dict[str, Any]) -> AnalysisOptionsModel:
+    try:
+        return AnalysisOptionsModel(**values)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = str(err["loc"][0]) if err["loc"] else "?"
+        raise _fail(f"{flag_of(field)}: {err['msg']} (got {err.get('input')!r})") from exc
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
+def _save_png(
+    path: Path,
+    image: np.ndarray,
+    title: str,
+    label: str,
+    cmap: str,
+    outline: np.ndarray | None = None,
+) -> None:
+    """Image with a colour bar (units in ``label``) and the defect outline in red."""
     h, w = image.shape
-    fig, ax = plt.subplots(figsize=(6.0, 6.0 * h / max(w, 1) + 0.8), dpi=110)
+    # A bare Figure (no pyplot): no global backend state, safe in worker threads.
+    fig = Figure(figsize=(6.0, 6.0 * h / max(w, 1) + 0.8), dpi=110)
+    ax = fig.subplots()
     finite = image[np.isfinite(image)]
     lo, hi = np.percentile(finite, [1, 99]) if finite.size else (0.0, 1.0)
     im = ax.imshow(image, cmap=cmap, vmin=lo, vmax=hi if hi > lo else lo + 1e-9)
+    if outline is not None and outline.any():
+        ax.contour(outline.astype(float), levels=[0.5], colors="red", linewidths=1.0)
     ax.set_title(title)
     ax.set_xlabel("x (px)")
     ax.set_ylabel("y (px)")
     fig.colorbar(im, ax=ax, label=label, shrink=0.85)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
 
 
-def write_outputs(result: Any, out: Path) -> dict[str, Any]:
-    """Write phase.npy, thickness_m.npy, confidence.npy, flags.npy, the PNGs and summary.json."""
+def write_outputs(result: AnalysisResult, out: Path) -> dict[str, Any]:
+    """Write the arrays, the PNGs and summary.json into ``out``; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
-    tm = result.thickness
-    np.save(out / "phase.npy", result.display_phase.astype(np.float32))
-    np.save(out / "thickness_m.npy", tm.thickness_m)
-    np.save(out / "confidence.npy", tm.confidence)
-    np.save(out / "flags.npy", tm.flags)
+    tm, dm = result.thickness, result.defects
+    arrays = {
+        "phase.npy": result.display_phase.astype(np.float32),
+        "thickness_m.npy": tm.thickness_m,
+        "confidence.npy": tm.confidence,
+        "flags.npy": tm.flags,
+        "reasons.npy": tm.reasons,
+        "defects.npy": dm.defects,
+        "defect_score.npy": dm.score,
+    }
+    for name, array in arrays.items():
+        np.save(out / name, array)
     f_hz = result.display_freq_hz
+    outline = dm.defects
     _save_png(
         out / "phase.png",
         result.display_phase,
         f"PPT phase at {f_hz:.4g} Hz",
         "phase (rad)",
         "gray",
+        outline,
     )
     _save_png(
         out / "thickness.png",
         tm.thickness_m * 1e3,
-        f"thickness ({tm.method}); crack = 0, unresolved = blank",
+        f"thickness ({tm.method}); unresolved blank, defects outlined",
         "thickness (mm)",
         "viridis",
+        outline,
+    )
+    _save_png(
+        out / "defects.png",
+        dm.score,
+        f"defect score at {dm.bin_freq_hz:.4g} Hz (defect > {result.options.defect_threshold:g})",
+        "phase delay vs sound area (robust sigma)",
+        "magma",
+        outline,
     )
     summary = result.to_schema().model_dump(mode="json")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -74,65 +160,81 @@ def write_outputs(result: Any, out: Path) -> dict[str, Any]:
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("analyse")
+    @app.command("analyse", help=HELP)
     def analyse_cmd(
         thermogram: Path = typer.Argument(
             ..., help="Thermogram: .h5/.hdf5, .npy, .npz, .tif, .mat"
         ),
         out: Path = typer.Option(..., "--out", help="Output folder (created)."),
+        method: str = typer.Option("model", "--method", help="model | blind"),
+        model: str = typer.Option("auto", "--model", help="auto | slab | quadrupole_paper_cfrp"),
         diffusivity_m2s: float | None = typer.Option(
-            None,
-            "--diffusivity-m2s",
-            help="Through-thickness diffusivity, m^2/s (default: the paper's CFRP laminate).",
+            None, "--diffusivity-m2s", help="Through-thickness diffusivity, m^2/s (all methods)."
         ),
-        method: str = typer.Option("blind", "--method", help="blind | model"),
-        model: str = typer.Option(
-            "quadrupole_paper_cfrp", "--model", help="quadrupole_paper_cfrp | adiabatic_slab"
+        excitation: str | None = typer.Option(
+            None, "--excitation", help="flash | pulse | step (default: from the file)."
         ),
-        c1: float = typer.Option(1.82, "--c1", help="Blind-frequency constant C1."),
-        calibrate_c1: bool = typer.Option(False, "--calibrate-c1", help="Fit C1 on the model."),
+        pulse_s: float | None = typer.Option(
+            None, "--pulse-s", help="Pulse length / step on-time, s (default: the file's)."
+        ),
+        lag_s: float | None = typer.Option(None, "--lag-s", help="Flux lag, s."),
+        fit_material: bool = typer.Option(
+            False,
+            "--fit-material",
+            help="Model: fit losses, lag, diffusion time on the sound area.",
+        ),
+        nominal_thickness_m: float | None = typer.Option(
+            None, "--nominal-thickness-m", help="Sound reference's thickness, m (see above)."
+        ),
         reference: str | None = typer.Option(
-            None, "--reference", help="Sound area x0,y0,x1,y1 in pixels (default: reference-free)."
+            None, "--reference", help="Sound area x0,y0,x1,y1 in pixels (default: estimated)."
         ),
         frame_rate_hz: float | None = typer.Option(
             None, "--frame-rate-hz", help="Frame rate when the file has none (.npy, .tif)."
         ),
-        min_thickness_m: float = typer.Option(
-            0.8e-3, "--min-thickness-m", help="Lower limit; thinner is flagged, m."
+        cold_frames: int = typer.Option(40, "--cold-frames", help="Cold frames averaged."),
+        c1: float | None = typer.Option(None, "--c1", help="Blind: constant C1."),
+        calibrate_c1: bool = typer.Option(
+            False, "--calibrate-c1", help="Blind: fit C1 on the model over resolvable walls."
         ),
         window: str = typer.Option(
-            "auto",
-            "--window",
-            help="PPT window: auto | cooling | from_pulse_start (auto: from_pulse_start for "
-            "the blind method, cooling for the model method).",
+            "auto", "--window", help="auto | cooling | from_pulse_start (PPT window start)."
+        ),
+        extension: str = typer.Option("auto", "--extension", help="auto | periodic | hold"),
+        min_thickness_m: float | None = typer.Option(
+            None, "--min-thickness-m", help="Design minimum, m: thinner walls are 'thin'."
+        ),
+        max_misfit: float = typer.Option(
+            0.02, "--max-misfit", help="Adequacy: larger relative residual is 'unresolved'."
+        ),
+        defect_threshold: float = typer.Option(
+            3.0, "--defect-threshold", help="Defects: robust z of the phase delay."
         ),
     ) -> None:
-        """Cold-frame subtraction, PPT and a thickness map; writes arrays, PNGs, summary.json."""
-        from pydantic import ValidationError
-
-        from api_schemas.analysis import AnalysisOptionsModel
-        from thermal.analysis import AnalysisOptions, analyse
-        from thermal.errors import ThermalError
-        from thermal.io import read_thermogram
-
-        try:
-            opts_model = AnalysisOptionsModel(
-                method=method,  # type: ignore[arg-type]
-                model=model,  # type: ignore[arg-type]
-                diffusivity_m2s=diffusivity_m2s,
-                c1=c1,
-                calibrate_c1=calibrate_c1,
-                reference=_parse_box(reference),
-                min_thickness_m=min_thickness_m,
-                window=window,  # type: ignore[arg-type]
-            )
-        except ValidationError as exc:
-            raise typer.BadParameter(str(exc)) from exc
+        values: dict[str, Any] = {
+            "method": method,
+            "model": model,
+            "diffusivity_m2s": diffusivity_m2s,
+            "excitation": excitation,
+            "pulse_s": pulse_s,
+            "lag_s": lag_s,
+            "fit_material": fit_material,
+            "nominal_thickness_m": nominal_thickness_m,
+            "reference": _parse_box(reference),
+            "cold_frames": cold_frames,
+            "c1": c1,
+            "calibrate_c1": calibrate_c1,
+            "window": window,
+            "extension": extension,
+            "min_thickness_m": min_thickness_m,
+            "max_misfit": max_misfit,
+            "defect_threshold": defect_threshold,
+        }
+        opts = _options(values)
         try:
             th = read_thermogram(thermogram, frame_rate_hz=frame_rate_hz)
-            result = analyse(th, AnalysisOptions.from_schema(opts_model))
+            result = analyse(th, opts)
         except ThermalError as exc:
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(code=2) from exc
+            raise _fail(_with_flags(str(exc))) from exc
         summary = write_outputs(result, out)
         typer.echo(json.dumps(summary))

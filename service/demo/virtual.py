@@ -21,10 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from api_schemas.analysis import AnalysisOptionsModel
 from planning.parts import bicycle_frame
 from planning.pipeline import InspectionPlan, plan_inspection
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
 from thermal.boundary import Boundary
 from thermal.excitation import Excitation
 from thermal.fe1d import solve_fe1d
@@ -103,7 +104,7 @@ def _thickness_study(part: Any, seed: int) -> tuple[list[dict[str, Any]], dict[s
         for method in ("blind", "model"):
             # the blind method's C1 calibrated on the thermal model (the paper's 1.82 assumes
             # a flash; thermal.thickness.calibrate_c1)
-            opts = AnalysisOptions(
+            opts = AnalysisOptionsModel(
                 method=method, cold_frames=COLD_FRAMES, calibrate_c1=method == "blind"
             )
             res = analyse(thermo, opts)

@@ -10,11 +10,11 @@ import pytest
 from typer.testing import CliRunner
 
 from api_schemas.analysis import AnalysisOptionsModel, AnalysisResultModel
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
 from thermal.errors import AnalysisError
 from thermal.io import write_thermogram
 from thermal.thermogram import Thermogram
-from thermal.thickness import adiabatic_slab_forward
+from thermal.thickness import REASONS, UNRESOLVED, Reason, adiabatic_slab_forward
 
 ALPHA = 4.5e-7
 
@@ -42,15 +42,18 @@ def _plate(rng: np.random.Generator) -> tuple[Thermogram, np.ndarray]:
 
 def test_model_method_and_schema(rng: np.random.Generator) -> None:
     th, truth = _plate(rng)
-    model = AnalysisOptionsModel(method="model", model="adiabatic_slab", diffusivity_m2s=ALPHA)
-    opts = AnalysisOptions.from_schema(model)
-    assert opts.method == "model" and opts.diffusivity_m2s == ALPHA
-    res = analyse(th, opts)
+    res = analyse(th, AnalysisOptionsModel(diffusivity_m2s=ALPHA))  # model method, slab
+    assert res.material.model == "slab" and res.heating.kind == "pulse"
     err = np.abs(res.thickness.thickness_m / truth - 1)
     assert np.median(err) < 0.01 and np.max(err) < 0.05
     schema = res.to_schema()
     assert isinstance(schema, AnalysisResultModel)
-    assert schema.thickness.ok == truth.size and schema.shape == (10, 16)
+    # the 1 mm patch is also a phase-contrast anomaly: the detector flags it, the rest is OK
+    patch = np.zeros(truth.shape, dtype=bool)
+    patch[3:7, 9:14] = True
+    assert not res.defects.defects[~patch].any()
+    assert schema.thickness.ok + schema.thickness.defect == truth.size
+    assert schema.shape == (10, 16)
     assert schema.df_hz == pytest.approx(1 / (4 * 600 / 20.0), rel=0.01)
     assert AnalysisResultModel.model_validate_json(schema.model_dump_json()) == schema
 
@@ -58,9 +61,7 @@ def test_model_method_and_schema(rng: np.random.Generator) -> None:
 def test_blind_method_with_reference_and_progress(rng: np.random.Generator) -> None:
     th, _truth = _plate(rng)
     calls: list[tuple[str, float]] = []
-    opts = AnalysisOptions(
-        method="blind", model="adiabatic_slab", diffusivity_m2s=ALPHA, calibrate_c1=True
-    )
+    opts = AnalysisOptionsModel(method="blind", diffusivity_m2s=ALPHA, calibrate_c1=True)
     res = analyse(th, opts, progress=lambda s, f, _m: calls.append((s, f)))
     assert calls[0] == ("preprocess", 0.0) and calls[-1] == ("done", 1.0)
     patch = res.thickness.thickness_m[3:7, 9:14]
@@ -68,23 +69,25 @@ def test_blind_method_with_reference_and_progress(rng: np.random.Generator) -> N
     # against the 2 mm area the patch has a lobe; the 2 mm area itself has none
     ref = analyse(
         th,
-        AnalysisOptions(
-            method="blind", model="adiabatic_slab", diffusivity_m2s=ALPHA, reference=(0, 0, 8, 3)
-        ),
+        AnalysisOptionsModel(method="blind", diffusivity_m2s=ALPHA, reference=(0, 0, 8, 3)),
     )
-    assert np.all(ref.thickness.flags[0:3, 0:8] == 3)  # UNRESOLVED: as thick as the reference
+    # the reference area itself: unresolved with the reason, never a number or a "crack"
+    assert np.all(ref.thickness.flags[0:3, 0:8] == UNRESOLVED)
+    assert np.all(ref.thickness.reasons[0:3, 0:8] == Reason.NO_CONTRAST)
     assert np.isfinite(ref.thickness.thickness_m[4:6, 10:13]).all()
 
 
 def test_bad_options(rng: np.random.Generator) -> None:
     th, _ = _plate(rng)
-    with pytest.raises(AnalysisError, match="diffusivity_m2s"):
-        analyse(th, AnalysisOptions(model="adiabatic_slab"))
-    with pytest.raises(AnalysisError, match="reference box"):
-        analyse(
-            th,
-            AnalysisOptions(model="adiabatic_slab", diffusivity_m2s=ALPHA, reference=(0, 0, 99, 3)),
-        )
+    with pytest.raises(AnalysisError, match="--diffusivity-m2s"):
+        analyse(th, AnalysisOptionsModel(model="slab"))
+    with pytest.raises(AnalysisError, match="--reference"):
+        analyse(th, AnalysisOptionsModel(diffusivity_m2s=ALPHA, reference=(0, 0, 99, 3)))
+    with pytest.raises(AnalysisError, match="--nominal-thickness-m"):
+        analyse(th, AnalysisOptionsModel(diffusivity_m2s=ALPHA, nominal_thickness_m=2e-3))
+    no_pulse = Thermogram.from_frame_rate(np.asarray(th.frames), 20.0)
+    with pytest.raises(AnalysisError, match="--excitation"):
+        analyse(no_pulse, AnalysisOptionsModel(diffusivity_m2s=ALPHA))
 
 
 def test_cli_writes_arrays_pngs_and_summary(tmp_path: Path, rng: np.random.Generator) -> None:
@@ -100,24 +103,56 @@ def test_cli_writes_arrays_pngs_and_summary(tmp_path: Path, rng: np.random.Gener
             str(src),
             "--out",
             str(out),
-            "--method",
-            "model",
-            "--model",
-            "adiabatic_slab",
             "--diffusivity-m2s",
             str(ALPHA),
         ],
     )
     assert result.exit_code == 0, result.output
-    for name in ("phase.npy", "thickness_m.npy", "phase.png", "thickness.png", "summary.json"):
+    names = ("phase.npy", "thickness_m.npy", "flags.npy", "reasons.npy", "defects.npy")
+    for name in (*names, "defect_score.npy", "phase.png", "thickness.png", "defects.png"):
         assert (out / name).is_file(), name
     z = np.load(out / "thickness_m.npy")
     assert z.shape == truth.shape and np.median(np.abs(z / truth - 1)) < 0.01
     assert np.load(out / "phase.npy").shape == truth.shape
     summary = json.loads((out / "summary.json").read_text())
     assert summary["thickness"]["method"] == "model"
-    bad = CliRunner().invoke(app, ["analyse", str(src), "--out", str(out), "--reference", "1,2"])
-    assert bad.exit_code != 0
+    assert (
+        summary["excitation"]["kind"] == "pulse" and summary["excitation"]["source"] == "metadata"
+    )
+    assert set(summary["thickness"]["reasons"]) <= set(REASONS.values())
+    assert np.load(out / "defects.npy").dtype == bool
+
+
+@pytest.mark.parametrize(
+    ("args", "flag"),
+    [
+        (["--reference", "1,2"], "--reference"),
+        (["--method", "fancy"], "--method"),
+        (["--excitation", "laser"], "--excitation"),
+        (["--diffusivity-m2s", "-1"], "--diffusivity-m2s"),
+        (["--model", "slab"], "--diffusivity-m2s"),
+        (["--nominal-thickness-m", "0.002", "--diffusivity-m2s", "4e-7"], "--nominal-thickness-m"),
+    ],
+)
+def test_cli_errors_name_the_flag(
+    tmp_path: Path, rng: np.random.Generator, args: list[str], flag: str
+) -> None:
+    from service.cli import app
+
+    th, _ = _plate(rng)
+    src = write_thermogram(th, tmp_path / "plate.npz")
+    bad = CliRunner().invoke(app, ["analyse", str(src), "--out", str(tmp_path / "o"), *args])
+    assert bad.exit_code == 2
+    lines = [ln for ln in bad.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and flag in lines[0] and "Traceback" not in bad.output, bad.output
+
+
+def test_cli_help_says_which_options_matter_per_method() -> None:
+    from service.cli import app
+
+    text = CliRunner().invoke(app, ["analyse", "--help"], terminal_width=200).output
+    for phrase in ("--method model", "--method blind", "--excitation", "defects"):
+        assert phrase in text, phrase
 
 
 def test_default_quadrupole_model_on_the_paper_sequence(rng: np.random.Generator) -> None:
@@ -135,6 +170,7 @@ def test_default_quadrupole_model_on_the_paper_sequence(rng: np.random.Generator
         frames[:, truth == z] = np.where(t > 0, fwd(z, np.clip(t, 0, None)), 0.0)[:, None]
     frames += 292.88 + rng.normal(0, 0.05, frames.shape)
     th = Thermogram.from_frame_rate(frames, 40.0, pulse_start_s=1.0, pulse_s=5.0, cold_frames=40)
-    res = analyse(th, AnalysisOptions(method="model"))
+    res = analyse(th, AnalysisOptionsModel(method="model"))
     np.testing.assert_allclose(res.thickness.thickness_m, truth, rtol=0.02)
-    assert res.diffusivity_m2s == pytest.approx(paper_cfrp().diffusivity_through_m2s)
+    assert res.material.model == "quadrupole_paper_cfrp"
+    assert res.material.diffusivity_m2s == pytest.approx(paper_cfrp().diffusivity_through_m2s)

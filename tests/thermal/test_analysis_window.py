@@ -3,11 +3,12 @@
 Data: the quadrupole model of the paper's painted CFRP laminate (what analyse() assumes), 40 cold
 frames, 5 s lagged halogen pulse, 20 s cooling at 40 Hz, 50 mK NETD (seed 0), 2 and 3 mm walls.
 
-Stated accuracy (asserted): blind method, reference-free, C1 calibrated on the model, window from
-the pulse start: median |error| < 4 % at 2 and 3 mm (bench: 0.8 % / 0.1 %); the calibrated C1 is
-within 4 % of the ideal pi/2 and the same (2 %) for a 2 s pulse. The cooling window of the same
-data needs C1 > 2.2 and still misses 2 mm by > 25 % (bench: 49 %). Model method in the same
-window: median |error| < 0.5 % at 1-3 mm (bench: 0.1 %).
+Stated accuracy (asserted): blind method, reference-free, C1 calibrated on the model over the
+walls this record resolves, window from the pulse start: median |error| < 4 % at 2 and 3 mm
+(measured 0.3 % / 0.8 %, C1 = 1.602); the calibrated C1 is within 4 % of the ideal pi/2 and the
+same (2 %) for a 2 s pulse. The cooling window with the literature's 1.82 gets the 1-2 mm walls
+wrong, and the adequacy check marks > 90 % of them unresolved (model_misfit) instead of
+reporting them. Model method in the same window: median |error| < 0.5 % at 1-3 mm.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ from pydantic import ValidationError
 from typer.testing import CliRunner
 
 from api_schemas.analysis import AnalysisOptionsModel, AnalysisResultModel
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
+from thermal.analysis_options import resolved_window
 from thermal.boundary import Boundary
 from thermal.excitation import Excitation
+from thermal.heating import Heating
 from thermal.io import write_thermogram
 from thermal.laminate import paper_cfrp
 from thermal.ppt import PPTOptions
@@ -62,15 +65,18 @@ def test_blind_from_pulse_start_recovers_the_paper_walls(
     paper_record: tuple[Thermogram, np.ndarray],
 ) -> None:
     th, truth = paper_record
-    res = analyse(th, AnalysisOptions(calibrate_c1=True))  # auto -> from_pulse_start
-    assert res.options.resolved_window == "from_pulse_start"
+    res = analyse(th, AnalysisOptionsModel(method="blind", calibrate_c1=True))  # auto window
+    assert res.window == "from_pulse_start" and res.extension == "hold"
     assert res.sequence.times_s[0] == pytest.approx(0.0)
     assert res.c1 == pytest.approx(np.pi / 2, rel=0.04)
     assert max(_median_errors(res.thickness.thickness_m, truth)[1:]) < 0.04
-    cool = analyse(th, AnalysisOptions(calibrate_c1=True, window="cooling"))
-    assert cool.sequence.times_s[0] == pytest.approx(5.0)
-    assert cool.c1 > 2.2
-    assert _median_errors(cool.thickness.thickness_m, truth)[1] > 0.25
+    cool = analyse(th, AnalysisOptionsModel(method="blind", window="cooling"))
+    assert cool.sequence.times_s[0] == pytest.approx(5.0) and cool.c1 == pytest.approx(1.82)
+    # the cooling window's blind thickness is wrong at 1-2 mm, and the adequacy check says so:
+    # the model at that thickness does not describe those pixels, so they are unresolved
+    thin = cool.thickness.thickness_m[:, :12]
+    assert np.isnan(thin).mean() > 0.9
+    assert cool.to_schema().thickness.reasons["model_misfit"] >= 0.9 * thin.size
     schema = res.to_schema()
     assert schema.pulse.window == "from_pulse_start" and schema.pulse.window_start_s == 0.0
     assert cool.to_schema().pulse.window == "cooling"
@@ -83,7 +89,7 @@ def test_model_method_from_pulse_start(
     # phases pass -pi in this window: the table is unwrapped along thickness and each pixel
     # fitted on its entry's 2 pi branch (without that, 1 mm was 2.6-2.9 % off, grid-dependent)
     th, truth = paper_record
-    opts = AnalysisOptions(method="model", window="from_pulse_start", grid_size=grid_size)
+    opts = AnalysisOptionsModel(method="model", window="from_pulse_start", grid_size=grid_size)
     res = analyse(th, opts)
     assert max(_median_errors(res.thickness.thickness_m, truth)) < 0.005
     assert res.thickness.params is not None
@@ -111,12 +117,13 @@ def test_window_option_schema_round_trip() -> None:
     model = AnalysisOptionsModel(window="from_pulse_start", method="model")
     again = AnalysisOptionsModel.model_validate_json(model.model_dump_json())
     assert again == model
-    opts = AnalysisOptions.from_schema(again)
-    assert opts.window == "from_pulse_start" and opts.resolved_window == "from_pulse_start"
-    auto = AnalysisOptions.from_schema(AnalysisOptionsModel())
-    assert auto.window == "auto" and auto.resolved_window == "from_pulse_start"  # blind default
-    assert AnalysisOptions(method="model").resolved_window == "cooling"
-    assert AnalysisOptions(window="cooling").resolved_window == "cooling"
+    pulse = Heating("pulse", 1.0, 5.0)
+    assert resolved_window(again, pulse) == "from_pulse_start"
+    assert resolved_window(AnalysisOptionsModel(), pulse) == "cooling"  # model method default
+    assert resolved_window(AnalysisOptionsModel(method="blind"), pulse) == "from_pulse_start"
+    assert resolved_window(AnalysisOptionsModel(window="cooling"), pulse) == "cooling"
+    # a step heated to the end of the record has no cooling: auto starts at the heating
+    assert resolved_window(AnalysisOptionsModel(), Heating("step", 1.0)) == "from_pulse_start"
     with pytest.raises(ValidationError, match="window"):
         AnalysisOptionsModel(window="heating")  # type: ignore[arg-type]
     assert "from_pulse_start" in AnalysisOptionsModel.model_fields["window"].description  # type: ignore[operator]
@@ -129,7 +136,7 @@ def test_cli_window_flag(tmp_path: Path, paper_record: tuple[Thermogram, np.ndar
     src = write_thermogram(th, tmp_path / "paper.npz")
     out = tmp_path / "out"
     result = CliRunner().invoke(
-        app, ["analyse", str(src), "--out", str(out), "--window", "cooling"]
+        app, ["analyse", str(src), "--out", str(out), "--method", "blind", "--window", "cooling"]
     )
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "summary.json").read_text())

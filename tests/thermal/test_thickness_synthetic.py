@@ -17,9 +17,11 @@ from thermal.ppt import PPTOptions, ppt_sequence
 from thermal.preprocess import cooling_sequence
 from thermal.thermogram import Thermogram
 from thermal.thickness import (
-    CRACK,
-    DELAMINATION,
     OK,
+    THIN,
+    UNRESOLVED,
+    Reason,
+    ThicknessLimits,
     adiabatic_slab_forward,
     blind_frequency,
     blind_frequency_thickness,
@@ -174,11 +176,15 @@ def test_defect_flags() -> None:
     seq = cooling_sequence(th)
     res = ppt_sequence(seq)
     table = build_phase_table(fwd, np.linspace(0.15e-3, 6e-3, 200), seq.times_s, seq.dt_s)
-    tm = model_thickness(res, table)
-    assert np.all(tm.flags[:, :4] == DELAMINATION) and np.all(tm.flags[:, 4:] == OK)
+    tm = model_thickness(res, table, limits=ThicknessLimits(min_m=0.8e-3))
+    assert np.all(tm.flags[:, :4] == THIN) and np.all(tm.flags[:, 4:] == OK)
+    assert np.all(tm.reasons[:, :4] == Reason.BELOW_MIN)
+    # no lower limit given: nothing is thin (a guessed limit would flag real walls)
+    assert np.all(model_thickness(res, table).flags == OK)
     np.testing.assert_allclose(tm.thickness_m[:, :4], 0.5e-3, rtol=0.03)
     # an (almost) semi-infinite surface layer on top of an air gap: the table's lower edge
     thin = _strips((0.12,), h=2, w=2)
     th2 = _synthetic(fwd, thin, 40.0, 40, 5.0, 20.0, seed=4)
     tm2 = model_thickness(ppt_sequence(cooling_sequence(th2)), table)
-    assert np.all(tm2.flags == CRACK) and np.all(tm2.thickness_m == 0.0)
+    assert np.all(tm2.flags == UNRESOLVED) and np.all(np.isnan(tm2.thickness_m))
+    assert np.all(tm2.reasons == Reason.TABLE_LOW)

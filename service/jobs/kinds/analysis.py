@@ -27,11 +27,11 @@ def _png(image: np.ndarray) -> bytes:
 
 
 def run(request: AnalysisJobRequest, ctx: JobContext) -> AnalysisResultModel:
-    from thermal.analysis import AnalysisOptions, analyse
+    from thermal.analysis import analyse
 
     ctx.progress("load", 0.0, "reading the thermogram")
     tg = load_thermogram(request.thermogram_id, ctx)
-    result = analyse(tg, AnalysisOptions.from_schema(request.options), ctx.progress)
+    result = analyse(tg, request.options, ctx.progress)
     thickness = np.asarray(result.thickness.thickness_m, dtype=np.float64)
     buf = io.StringIO()
     np.savetxt(buf, thickness, delimiter=",", fmt="%.6g")

@@ -1,0 +1,148 @@
+"""Fit of the 1-D slab's free parameters on a sound reference curve (material updating).
+
+The parameters are those :func:`thermal.slab.slab_response` takes: the diffusion time
+``tau = L^2 / alpha`` (a 1-D record identifies tau only, never L and alpha apart: give one to
+get the other), the Biot number of the losses and the lag of the absorbed flux. The amplitude
+(absorbed energy / volumetric heat) enters linearly and is solved in closed form inside the
+misfit, so the minimiser only sees the nonlinear parameters.
+
+Reuse (FEMU material updating): :func:`slab_misfit` is pure (parameters in, residual vector
+out) and :func:`fit_slab` takes any ``minimize(residual, x0, lower, upper) -> x``, e.g. an
+adaptive-response-surface optimiser; the default is :func:`least_squares_minimize` (scipy's
+trust-region reflective least squares). Parameters are optimised in log space (all positive,
+spanning decades).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from thermal.errors import AnalysisError
+from thermal.heating import Heating
+from thermal.slab import slab_response
+
+__all__ = [
+    "FIT_PARAMETERS",
+    "Minimize",
+    "SlabFit",
+    "SlabParameters",
+    "fit_slab",
+    "least_squares_minimize",
+    "slab_misfit",
+]
+
+FIT_PARAMETERS = ("diffusion_time_s", "biot", "lag_s")
+
+# Log-space bounds: tau from 1 ms to ~3 h, Bi up to 10 (thin walls in still air are ~1e-3),
+# lags up to 30 s; the lower bounds keep the logarithm finite (1e-6: indistinguishable from 0).
+_BOUNDS = {"diffusion_time_s": (1e-3, 1e4), "biot": (1e-6, 10.0), "lag_s": (1e-6, 30.0)}
+
+# minimize(residual, x0, lower, upper) -> x; residual maps (k,) parameters to (n,) residuals.
+Minimize = Callable[
+    [Callable[[np.ndarray], np.ndarray], np.ndarray, np.ndarray, np.ndarray], np.ndarray
+]
+
+
+@dataclass(frozen=True)
+class SlabParameters:
+    """Nonlinear parameters of the slab model (see the module docstring)."""
+
+    diffusion_time_s: float
+    biot: float = 0.0
+    lag_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class SlabFit:
+    """Result of :func:`fit_slab`: parameters, amplitude and relative rms misfit."""
+
+    parameters: SlabParameters
+    amplitude: float
+    misfit: float
+    free: tuple[str, ...]
+
+
+def _model(times_s: np.ndarray, params: SlabParameters, heating: Heating) -> np.ndarray:
+    return slab_response(
+        times_s, params.diffusion_time_s, replace(heating, lag_s=params.lag_s), params.biot
+    )
+
+
+def _with(params: SlabParameters, names: tuple[str, ...], values: np.ndarray) -> SlabParameters:
+    return replace(params, **{n: float(v) for n, v in zip(names, values, strict=True)})
+
+
+def slab_misfit(
+    values: np.ndarray,
+    names: tuple[str, ...],
+    fixed: SlabParameters,
+    times_s: np.ndarray,
+    observed: np.ndarray,
+    heating: Heating,
+) -> np.ndarray:
+    """Residual (n,) of ``observed`` against the best-scaled slab curve, relative to its rms.
+
+    Parameters
+    ----------
+    values : ndarray, shape (k,)
+        Values of the parameters ``names`` (others from ``fixed``).
+    times_s : ndarray, shape (n,)
+        Times since the heating start, s.
+    observed : ndarray, shape (n,)
+        Rise of the reference area, K.
+    """
+    g = _model(times_s, _with(fixed, names, values), heating)
+    a = float(g @ observed) / max(float(g @ g), 1e-300)
+    scale = max(float(np.sqrt(np.mean(observed**2))), 1e-300)
+    return np.asarray((observed - a * g) / (scale * np.sqrt(observed.size)))
+
+
+def least_squares_minimize(
+    residual: Callable[[np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> np.ndarray:
+    """Default minimiser: scipy trust-region reflective least squares within the bounds."""
+    return np.asarray(least_squares(residual, x0, bounds=(lower, upper), x_scale=1.0).x)
+
+
+def fit_slab(
+    times_s: np.ndarray,
+    observed: np.ndarray,
+    heating: Heating,
+    initial: SlabParameters,
+    *,
+    free: tuple[str, ...] = ("diffusion_time_s", "biot"),
+    minimize: Minimize = least_squares_minimize,
+) -> SlabFit:
+    """Fit the ``free`` parameters of the slab on ``observed`` (n,) K at ``times_s`` (n,) s.
+
+    Raises
+    ------
+    AnalysisError
+        Unknown parameter names or a curve with no rise.
+    """
+    unknown = set(free) - set(FIT_PARAMETERS)
+    if unknown or not free:
+        raise AnalysisError(f"fit parameters must be among {FIT_PARAMETERS}; got {free}")
+    obs = np.asarray(observed, dtype=np.float64)
+    if not np.any(obs > 0):
+        raise AnalysisError("the reference curve never rises: nothing to fit the material on")
+    lower = np.log([_BOUNDS[n][0] for n in free])
+    upper = np.log([_BOUNDS[n][1] for n in free])
+    x0 = np.clip(np.log([max(getattr(initial, n), _BOUNDS[n][0] * 10) for n in free]), lower, upper)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return slab_misfit(np.exp(x), free, initial, times_s, obs, heating)
+
+    x = minimize(residual, x0, lower, upper)
+    params = _with(initial, free, np.exp(x))
+    g = _model(times_s, params, heating)
+    amp = float(g @ obs) / max(float(g @ g), 1e-300)
+    misfit = float(np.sqrt(np.mean((obs - amp * g) ** 2)) / np.sqrt(np.mean(obs**2)))
+    return SlabFit(params, amp, misfit, tuple(free))
