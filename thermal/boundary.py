@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from api_schemas.thermal import BoundaryModel
 from thermal.errors import SimulationError
 
 __all__ = ["AMBIENT_K", "STEFAN_BOLTZMANN", "Boundary"]
@@ -54,6 +55,17 @@ class Boundary:
                 raise SimulationError(f"boundary.{name} must be in [0, 1]; got {value!r}")
         if not (math.isfinite(self.ambient_k) and self.ambient_k > 0):
             raise SimulationError(f"boundary.ambient_k must be > 0 K; got {self.ambient_k!r}")
+
+    @classmethod
+    def from_schema(cls, model: BoundaryModel) -> Boundary:
+        """The losses of the API model (``h_back_w_m2k`` defaults to the front's)."""
+        return cls(
+            h_front_w_m2k=model.h_w_m2k,
+            h_back_w_m2k=model.h_w_m2k if model.h_back_w_m2k is None else model.h_back_w_m2k,
+            emissivity=model.emissivity,
+            ambient_k=model.ambient_k,
+            emissivity_back=model.emissivity_back,
+        )
 
     @classmethod
     def adiabatic(cls, ambient_k: float = AMBIENT_K) -> Boundary:

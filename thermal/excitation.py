@@ -25,6 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
+from api_schemas.thermal import ExcitationModel, GaussianFootprintModel, TableFootprintModel
 from thermal.errors import ExcitationError
 
 __all__ = [
@@ -256,6 +257,38 @@ class Excitation:
                 "excitation.footprint must provide standoff_m and per_watt(x, y); "
                 f"got {type(self.footprint).__name__}"
             )
+
+    @classmethod
+    def from_schema(cls, model: ExcitationModel) -> Excitation:
+        """The lamp of the API model (an absorbed flux, or power through a footprint)."""
+        common: dict[str, Any] = {
+            "lag_s": model.lag_s,
+            "start_s": model.start_s,
+            "enforce_bounds": model.enforce_bounds,
+        }
+        if model.absorbed_flux_w_m2 is not None:
+            return cls.from_absorbed_flux(
+                model.absorbed_flux_w_m2,
+                model.pulse_s,
+                power_w=model.power_w,
+                absorbed_fraction=model.absorbed_fraction,
+                **common,
+            )
+        fp = model.footprint
+        footprint: Footprint = GaussianFootprint()
+        if isinstance(fp, GaussianFootprintModel):
+            footprint = GaussianFootprint(fp.sigma_x_m, fp.sigma_y_m, fp.efficiency, fp.standoff_m)
+        elif isinstance(fp, TableFootprintModel):
+            footprint = TableFootprint(
+                np.asarray(fp.x_m), np.asarray(fp.y_m), np.asarray(fp.w_m2_per_w), fp.standoff_m
+            )
+        return cls(
+            power_w=model.power_w,
+            pulse_s=model.pulse_s,
+            absorbed_fraction=model.absorbed_fraction,
+            footprint=footprint,
+            **common,
+        )
 
     @classmethod
     def from_absorbed_flux(

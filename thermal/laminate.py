@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from api_schemas.thermal import LaminateModel
 from thermal.errors import LaminateError
 
 __all__ = ["CFRP_PLY", "PAINT", "Laminate", "Layer", "paper_cfrp"]
@@ -206,6 +207,28 @@ class Laminate:
     def heat_capacity_per_area_j_m2k(self) -> float:
         """Sum of rho cp L over the layers in J/(m^2 K): the adiabatic end-state denominator."""
         return float(sum(layer.thickness_m * layer.volumetric_heat_j_m3k for layer in self.layers))
+
+    @classmethod
+    def from_schema(cls, model: LaminateModel) -> Laminate:
+        """The stack of the API model: a preset, or its layers (scaled to ``thickness_m``)."""
+        if model.preset is not None:
+            return paper_cfrp(model.thickness_m or 2.11e-3)
+        layers = tuple(
+            Layer(
+                thickness_m=m.thickness_m,
+                k_through_w_mk=m.conductivity_w_mk,
+                density_kg_m3=m.density_kg_m3,
+                heat_capacity_j_kgk=m.heat_capacity_j_kgk,
+                k_along_w_mk=m.conductivity_along_w_mk,
+                k_across_w_mk=m.conductivity_across_w_mk,
+                orientation_rad=math.radians(m.orientation_deg),
+                name=m.name or f"layer{i}",
+                coating=m.coating,
+            )
+            for i, m in enumerate(model.layers or [])
+        )
+        lam = cls(layers)
+        return lam.with_thickness(model.thickness_m) if model.thickness_m else lam
 
     def with_thickness(self, total_m: float) -> Laminate:
         """The same stack with total thickness ``total_m`` (coatings kept, plies scaled).

@@ -10,39 +10,29 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 import trimesh
 
-from api_schemas.thermal import (
-    GaussianFootprintModel,
-    SimulationSpecModel,
-    TableFootprintModel,
-    ThermogramSummaryModel,
-)
+from api_schemas.thermal import SamplingModel, SimulationSpecModel, ThermogramSummaryModel
 from thermal.boundary import Boundary
 from thermal.errors import SimulationError
-from thermal.excitation import (
-    PAPER_BOUNDS,
-    Excitation,
-    ExcitationBounds,
-    GaussianFootprint,
-    TableFootprint,
-)
+from thermal.excitation import PAPER_BOUNDS, Excitation, ExcitationBounds
 from thermal.fe1d import Fe1dOptions, solve_fe1d
 from thermal.fe3d import Fe3dOptions, flat_patch, solve_fe3d, tube_patch
-from thermal.laminate import Laminate, Layer, paper_cfrp
+from thermal.laminate import Laminate
 from thermal.quadrupole import front_face_rise
 from thermal.thermogram import Thermogram
 
 __all__ = [
     "MODELS",
     "Sampling",
-    "SimulationSpec",
     "front_curve_k",
+    "patch_from_schema",
     "simulate",
+    "simulate_spec",
     "thermogram_summary",
 ]
 
@@ -79,6 +69,11 @@ class Sampling:
             )
         if self.n_frames < 2:
             raise SimulationError("sampling must produce at least 2 frames")
+
+    @classmethod
+    def from_schema(cls, model: SamplingModel) -> Sampling:
+        """The sampling of the API model."""
+        return cls(model.frame_rate_hz, model.duration_s, model.cold_frames, model.enforce_bounds)
 
     @property
     def n_frames(self) -> int:
@@ -195,113 +190,29 @@ def simulate(
     )
 
 
-def _laminate_from_schema(spec: SimulationSpecModel) -> Laminate:
-    lam_spec = spec.laminate
-    if lam_spec.preset is not None:
-        return paper_cfrp(lam_spec.thickness_m or 2.11e-3)
-    layers = tuple(
-        Layer(
-            thickness_m=m.thickness_m,
-            k_through_w_mk=m.conductivity_w_mk,
-            density_kg_m3=m.density_kg_m3,
-            heat_capacity_j_kgk=m.heat_capacity_j_kgk,
-            k_along_w_mk=m.conductivity_along_w_mk,
-            k_across_w_mk=m.conductivity_across_w_mk,
-            orientation_rad=math.radians(m.orientation_deg),
-            name=m.name or f"layer{i}",
-            coating=m.coating,
-        )
-        for i, m in enumerate(lam_spec.layers or [])
+def patch_from_schema(spec: SimulationSpecModel) -> trimesh.Trimesh | None:
+    """The fe3d patch of the spec (None: the 1-D models, or fe3d's default flat patch)."""
+    if spec.model != "fe3d":
+        return None
+    p = spec.patch
+    if p is None or p.kind == "flat":
+        return flat_patch(p.width_m, p.height_m, p.element_size_m) if p else None
+    return tube_patch(p.radius_m, p.length_m, p.element_size_m)
+
+
+def simulate_spec(spec: SimulationSpecModel, progress: Progress | None = None) -> Thermogram:
+    """Run :func:`simulate` on the API spec (each domain object built by its ``from_schema``)."""
+    return simulate(
+        Laminate.from_schema(spec.laminate),
+        Excitation.from_schema(spec.excitation),
+        Sampling.from_schema(spec.sampling),
+        spec.model,
+        Boundary.from_schema(spec.boundary),
+        fe1d_options=Fe1dOptions(radiation=spec.radiation),
+        fe3d_options=Fe3dOptions(radiation=spec.radiation),
+        patch=patch_from_schema(spec),
+        progress=progress,
     )
-    lam = Laminate(layers)
-    return lam.with_thickness(lam_spec.thickness_m) if lam_spec.thickness_m else lam
-
-
-def _excitation_from_schema(spec: SimulationSpecModel) -> Excitation:
-    e = spec.excitation
-    common: dict[str, Any] = {
-        "lag_s": e.lag_s,
-        "start_s": e.start_s,
-        "enforce_bounds": e.enforce_bounds,
-    }
-    if e.absorbed_flux_w_m2 is not None:
-        return Excitation.from_absorbed_flux(
-            e.absorbed_flux_w_m2,
-            e.pulse_s,
-            power_w=e.power_w,
-            absorbed_fraction=e.absorbed_fraction,
-            **common,
-        )
-    fp = e.footprint
-    footprint: Any = GaussianFootprint()
-    if isinstance(fp, GaussianFootprintModel):
-        footprint = GaussianFootprint(fp.sigma_x_m, fp.sigma_y_m, fp.efficiency, fp.standoff_m)
-    elif isinstance(fp, TableFootprintModel):
-        footprint = TableFootprint(
-            np.asarray(fp.x_m), np.asarray(fp.y_m), np.asarray(fp.w_m2_per_w), fp.standoff_m
-        )
-    return Excitation(
-        power_w=e.power_w,
-        pulse_s=e.pulse_s,
-        absorbed_fraction=e.absorbed_fraction,
-        footprint=footprint,
-        **common,
-    )
-
-
-@dataclass(frozen=True)
-class SimulationSpec:
-    """Library form of :class:`api_schemas.thermal.SimulationSpecModel`."""
-
-    laminate: Laminate
-    excitation: Excitation
-    boundary: Boundary
-    sampling: Sampling
-    model: Model = "quadrupole"
-    radiation: Literal["nonlinear", "linear"] = "nonlinear"
-    patch: trimesh.Trimesh | None = field(default=None, compare=False)
-
-    @classmethod
-    def from_schema(cls, spec: SimulationSpecModel) -> SimulationSpec:
-        b, s = spec.boundary, spec.sampling
-        boundary = Boundary(
-            h_front_w_m2k=b.h_w_m2k,
-            h_back_w_m2k=b.h_w_m2k if b.h_back_w_m2k is None else b.h_back_w_m2k,
-            emissivity=b.emissivity,
-            ambient_k=b.ambient_k,
-            emissivity_back=b.emissivity_back,
-        )
-        sampling = Sampling(s.frame_rate_hz, s.duration_s, s.cold_frames, s.enforce_bounds)
-        patch = None
-        if spec.model == "fe3d":
-            p = spec.patch
-            if p is None or p.kind == "flat":
-                patch = flat_patch(p.width_m, p.height_m, p.element_size_m) if p else None
-            else:
-                patch = tube_patch(p.radius_m, p.length_m, p.element_size_m)
-        return cls(
-            _laminate_from_schema(spec),
-            _excitation_from_schema(spec),
-            boundary,
-            sampling,
-            spec.model,
-            spec.radiation,
-            patch,
-        )
-
-    def run(self, progress: Progress | None = None) -> Thermogram:
-        """Run :func:`simulate` with this spec."""
-        return simulate(
-            self.laminate,
-            self.excitation,
-            self.sampling,
-            self.model,
-            self.boundary,
-            fe1d_options=Fe1dOptions(radiation=self.radiation),
-            fe3d_options=Fe3dOptions(radiation=self.radiation),
-            patch=self.patch,
-            progress=progress,
-        )
 
 
 def front_curve_k(thermogram: Thermogram) -> np.ndarray:

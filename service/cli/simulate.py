@@ -77,7 +77,7 @@ def run_spec_file(spec_path: Path, out: Path, png: Path | None) -> dict[str, obj
 
     from api_schemas.thermal import SimulationSpecModel
     from thermal.errors import ThermalError
-    from thermal.simulate import SimulationSpec, front_curve_k, thermogram_summary
+    from thermal.simulate import front_curve_k, simulate_spec, thermogram_summary
 
     if out.suffix.lower() not in (".h5", ".hdf5", ".npz"):
         raise typer.BadParameter(
@@ -93,7 +93,7 @@ def run_spec_file(spec_path: Path, out: Path, png: Path | None) -> dict[str, obj
         )
         raise typer.BadParameter(f"invalid SPEC: {problems}", param_hint="SPEC") from exc
     try:
-        thermogram = SimulationSpec.from_schema(model).run()
+        thermogram = simulate_spec(model)
     except ThermalError as exc:
         raise typer.BadParameter(str(exc), param_hint="SPEC") from exc
     summary = thermogram_summary(thermogram).model_dump()

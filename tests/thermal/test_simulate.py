@@ -16,8 +16,8 @@ from thermal.boundary import Boundary
 from thermal.errors import SimulationError
 from thermal.excitation import Excitation
 from thermal.fe1d import Fe1dOptions
-from thermal.laminate import paper_cfrp
-from thermal.simulate import Sampling, SimulationSpec, simulate, thermogram_summary
+from thermal.laminate import Laminate, paper_cfrp
+from thermal.simulate import Sampling, simulate, simulate_spec, thermogram_summary
 
 PLY = {
     "conductivity_w_mk": 0.65,
@@ -85,12 +85,13 @@ def test_validation_errors_name_the_field() -> None:
 
 
 def test_schema_mapping_and_adiabatic_spec() -> None:
-    spec = SimulationSpec.from_schema(SimulationSpecModel.model_validate(SPEC))
-    assert spec.laminate.thickness_m == pytest.approx(2.11e-3)
-    assert spec.laminate.layers[0].coating
-    assert spec.laminate.layers[2].orientation_rad == pytest.approx(np.pi / 2)
-    assert spec.laminate.layers[1].k_along == 6.0 and spec.laminate.layers[1].k_across == 0.65
-    assert spec.excitation.absorbed_flux_w_m2 == pytest.approx(
+    model = SimulationSpecModel.model_validate(SPEC)
+    lam = Laminate.from_schema(model.laminate)
+    assert lam.thickness_m == pytest.approx(2.11e-3)
+    assert lam.layers[0].coating
+    assert lam.layers[2].orientation_rad == pytest.approx(np.pi / 2)
+    assert lam.layers[1].k_along == 6.0 and lam.layers[1].k_across == 0.65
+    assert Excitation.from_schema(model.excitation).absorbed_flux_w_m2 == pytest.approx(
         0.9 * 500 * 0.4 / (2 * np.pi * 0.1 * 0.06)
     )
     adiabatic = {
@@ -100,12 +101,11 @@ def test_schema_mapping_and_adiabatic_spec() -> None:
         "excitation": {"absorbed_flux_w_m2": 3000.0, "pulse_s": 5.0, "lag_s": 0.0},
         "sampling": {"frame_rate_hz": 10, "duration_s": 60, "cold_frames": 0},
     }
-    spec = SimulationSpec.from_schema(SimulationSpecModel.model_validate(adiabatic))
-    assert spec.boundary.is_adiabatic
-    final = spec.run().frames[-1, 0, 0] - 292.88
-    assert final == pytest.approx(
-        3000.0 * 5.0 / spec.laminate.heat_capacity_per_area_j_m2k, rel=1e-4
-    )
+    spec = SimulationSpecModel.model_validate(adiabatic)
+    assert Boundary.from_schema(spec.boundary).is_adiabatic
+    final = simulate_spec(spec).frames[-1, 0, 0] - 292.88
+    heat = Laminate.from_schema(spec.laminate).heat_capacity_per_area_j_m2k
+    assert final == pytest.approx(3000.0 * 5.0 / heat, rel=1e-4)
 
 
 def test_schema_rejects_bad_specs() -> None:

@@ -6,9 +6,9 @@ lamp pulse with the same losses and step control as ``thermal.fe1d``.
 """
 
 from thermal.fe3d.assembly import fibre_frames, surface_mass, wedge_matrices
+from thermal.fe3d.options import Fe3dOptions
 from thermal.fe3d.patch import LayeredMesh, extrude_patch, flat_patch, patch_from_mesh, tube_patch
 from thermal.fe3d.solver import (
-    Fe3dOptions,
     Fe3dResult,
     default_lamp_pose,
     lamp_irradiance_per_w,

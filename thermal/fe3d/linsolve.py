@@ -8,17 +8,13 @@ a few sparse mat-vecs per step.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from thermal.errors import SimulationError
+from thermal.fe3d.options import Fe3dOptions
 from thermal.fe3d.patch import LayeredMesh
-
-if TYPE_CHECKING:
-    from thermal.fe3d.solver import Fe3dOptions
 
 __all__ = ["dot", "make_solver"]
 

@@ -16,10 +16,10 @@ def run(request: SimulationJobRequest, ctx: JobContext) -> SimulationResultModel
     from service.routers.parts import write_atomic
     from service.routers.thermograms import thermogram_path
     from thermal.io import write_thermogram
-    from thermal.simulate import SimulationSpec, thermogram_summary
+    from thermal.simulate import simulate_spec, thermogram_summary
 
     ctx.progress("simulate", 0.0, f"model {request.spec.model}")
-    tg = SimulationSpec.from_schema(request.spec).run(progress=ctx.progress)
+    tg = simulate_spec(request.spec, progress=ctx.progress)
     summary = thermogram_summary(tg)
     with tempfile.TemporaryDirectory() as tmp:
         data = write_thermogram(tg, Path(tmp) / "thermogram.npz").read_bytes()
