@@ -278,6 +278,17 @@ def _beyond_window(tm: ThicknessMap, alpha: float, window_s: float) -> Thickness
     return tm.with_flags(flags, reasons)
 
 
+def _depths_from_thickness(defects: DefectMap, tm: ThicknessMap) -> DefectMap:
+    """Region depths from the thickness map (the wall above a defect, 1-D), not from a blind
+    frequency: a step heated to the end has no cooling, whose crossing the rule needs."""
+    regions = []
+    for i, region in enumerate(defects.regions):
+        vals = tm.thickness_m[(defects.labels == i + 1) & np.isfinite(tm.thickness_m)]
+        depth = float(np.median(vals)) if vals.size * 2 >= region.pixels else None
+        regions.append(replace(region, depth_m=depth))
+    return replace(defects, regions=tuple(regions))
+
+
 def _merge_flags(tm: ThicknessMap, adequacy: Adequacy, defects: DefectMap) -> ThicknessMap:
     """Misfitting pixels become unresolved; detected defects override every flag."""
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
@@ -349,8 +360,8 @@ def analyse(
         plain,
         reference=opts.reference,
         options=defect_opts,
-        diffusivity_m2s=material.diffusivity_m2s,
-        c1=c1,
+        diffusivity_m2s=None if heating.heats_to_the_end else material.diffusivity_m2s,
+        c1=resolved_c1(opts, "cooling") if cool or window == "cooling" else c1,
     )
     if opts.fit_material:
         report("material", 0.2, "fitting the slab on the sound area")
@@ -406,6 +417,8 @@ def analyse(
         grid,
         max_misfit=opts.max_misfit,
     )
+    if heating.heats_to_the_end:
+        defects = _depths_from_thickness(defects, tm)
     tm = _merge_flags(tm, adequacy, defects)
     k = _display(res, tm)
     report("done", 1.0, "analysis finished")

@@ -65,12 +65,14 @@ class DefectMap:
     defects : ndarray, shape (h, w), bool
     score : ndarray, shape (h, w), float32 — robust z of the phase delay against the sound area
     regions : tuple of DefectRegion
+    labels : ndarray, shape (h, w), int32 — 0 sound, i + 1 in ``regions[i]``
     bin_freq_hz : float — frequency of the phase image used
     """
 
     defects: np.ndarray
     score: np.ndarray
     regions: tuple[DefectRegion, ...]
+    labels: np.ndarray
     bin_freq_hz: float
 
 
@@ -133,11 +135,15 @@ def detect_defects(
     big = np.flatnonzero(sizes >= opts.min_pixels)
     big = big[big > 0]
     defects = np.isin(labels, big)
+    kept = np.zeros(labels.shape, dtype=np.int32)
+    for i, lab in enumerate(big):
+        kept[labels == lab] = i + 1
     regions = tuple(_region(result, labels == lab, reference, diffusivity_m2s, c1) for lab in big)
     return DefectMap(
         defects=defects,
         score=score.astype(np.float32),
         regions=regions,
+        labels=kept,
         bin_freq_hz=float(result.freqs_hz[opts.bin_index]),
     )
 

@@ -21,7 +21,7 @@ import pytest
 from scipy.stats import rankdata
 
 from thermal.io import read_thermogram
-from thermal.ppt import PPTOptions, ppt_sequence
+from thermal.ppt import PPTOptions, ppt, ppt_sequence
 from thermal.preprocess import cooling_sequence
 from thermal.thickness import (
     adiabatic_slab_forward,
@@ -87,6 +87,16 @@ def test_defect_depth_from_blind_frequency(sim) -> None:
     depth = 1.82 * np.sqrt(alpha / (np.pi * fb[0]))
     tol = {"Simulation_Data1.hdf5": 0.10, "example-data2.hdf5": 0.40}[name]
     assert abs(depth / truth - 1.0) < tol, (name, depth, truth)
+
+
+def test_periodic_ppt_phase_is_the_plain_fft(sim) -> None:
+    # the peer's phase (pyThermoNDT: numpy FFT of the record, bin by bin) to < 1e-5 rad
+    _, _, seq, _ = sim
+    frames = np.asarray(seq.frames[:, ::7, ::7], dtype=np.float64)
+    ours = ppt(frames, seq.dt_s, PPTOptions(extension="periodic", max_freq_hz=5.0))
+    plain = np.angle(np.fft.rfft(frames, axis=0))[: ours.freqs_hz.size]
+    diff = np.angle(np.exp(1j * (ours.phase[1:] - plain[1:])))
+    assert np.abs(diff).max() < 1e-5
 
 
 def test_model_thickness_of_the_simulated_plate(shared_data: Path) -> None:

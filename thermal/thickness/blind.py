@@ -92,6 +92,7 @@ def blind_frequency(
     n_valid: int | None = None,
     valid_bins: np.ndarray | None = None,
     floor_rad: float | np.ndarray = 0.0,
+    refine_fraction: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """End of the first contrast lobe: where it first decays to ``threshold_rad``.
 
@@ -108,6 +109,9 @@ def blind_frequency(
         The lobe starts at the first bin whose contrast exceeds this (e.g. a few times the
         phase noise): the lowest lobe is the wall's; a larger lobe far above it is model
         mismatch at high frequencies (pulse shape, lag), not a thinner wall.
+    refine_fraction : float
+        > 0: the crossing is refined by a line fitted over ``f_b (1 -+ refine_fraction)``
+        (:func:`_refined_crossing`); 0 keeps the first crossing.
 
     Returns
     -------
@@ -136,8 +140,38 @@ def blind_frequency(
     l0, l1 = level[km, m], level[k, m]
     frac = np.where(l0 - l1 > 0, l0 / np.where(l0 - l1 > 0, l0 - l1, 1.0), 0.0)
     fb = np.where(k == 0, 0.0, f[km] + np.clip(frac, 0.0, 1.0) * (f[k] - f[km]))
+    if refine_fraction > 0:
+        fb = _refined_crossing(level, f, fb, refine_fraction)
     fb = np.where(never, np.inf, fb)
     return fb, np.abs(l0 - l1)
+
+
+def _refined_crossing(
+    level: np.ndarray, f: np.ndarray, fb: np.ndarray, fraction: float
+) -> np.ndarray:
+    """Zero of a straight line fitted to ``level`` over ``fb (1 -+ fraction)`` per column.
+
+    The first crossing of a noisy contrast comes early (noise crosses first), which biased
+    thin walls by +16 % at 50 mK; the 1-D contrast is close to linear in f over +-30 % of
+    f_b, so a line through all those bins averages the noise out.
+    """
+    out = fb.copy()
+    ok = np.isfinite(fb) & (fb > 0)
+    lo, hi = fb * (1.0 - fraction), fb * (1.0 + fraction)
+    inside = (f[:, None] >= lo[None]) & (f[:, None] <= hi[None]) & ok[None]
+    n = inside.sum(axis=0)
+    x = np.where(inside, f[:, None] - fb[None], 0.0)
+    y = np.where(inside, level, 0.0)
+    sx, sy = x.sum(axis=0), y.sum(axis=0)
+    sxx, sxy = (x * x).sum(axis=0), (x * y).sum(axis=0)
+    den = n * sxx - sx * sx
+    slope = np.where(den > 0, (n * sxy - sx * sy) / np.where(den > 0, den, 1.0), 0.0)
+    icpt = np.where(n > 0, (sy - slope * sx) / np.maximum(n, 1), 0.0)
+    # A decaying lobe (slope < 0) with >= 4 bins: its zero, kept inside the window.
+    good = ok & (n >= 4) & (slope < 0)
+    shift = np.where(good, -icpt / np.where(slope < 0, slope, -1.0), 0.0)
+    out[good] = np.clip(fb + shift, lo, hi)[good]
+    return out
 
 
 def _c1_thickness(fb: np.ndarray, diffusivity: float, c1: float) -> np.ndarray:
@@ -157,6 +191,7 @@ def blind_frequency_thickness(
     min_snr: float = 5.0,
     limits: ThicknessLimits | None = None,
     valid_bins: np.ndarray | None = None,
+    refine_fraction: float = 0.3,
 ) -> ThicknessMap:
     """Thickness map by the blind-frequency method.
 
@@ -206,7 +241,13 @@ def blind_frequency_thickness(
     noisy = np.flatnonzero(noise[quiet:] > max_noise_rad)
     n_valid = int(noisy[0] + quiet) if noisy.size else n_freq
     fb, step = blind_frequency(
-        contrast, result.freqs_hz, threshold_rad, n_valid, keep, floor_rad=min_snr * noise
+        contrast,
+        result.freqs_hz,
+        threshold_rad,
+        n_valid,
+        keep,
+        floor_rad=min_snr * noise,
+        refine_fraction=refine_fraction,
     )
     z = _c1_thickness(fb, diffusivity_m2s, c1)
     sigma = float(np.median(noise[1:n_valid][keep[1:n_valid]])) + 1e-12

@@ -40,8 +40,8 @@ def time_domain_thickness(
     forward: Forward,
     grid_m: np.ndarray,
     *,
-    early_frames: int = 10,
-    amplitude_smoothing_px: float = 2.0,
+    early_frames: int | None = None,
+    amplitude_smoothing_px: float = 0.0,
     limits: ThicknessLimits | None = None,
 ) -> ThicknessMap:
     """Per-pixel thickness from the time curves (see the module docstring).
@@ -54,11 +54,18 @@ def time_domain_thickness(
         Times since the heating start, s.
     grid_m : ndarray, shape (m,), uniform
         Candidate thicknesses, m.
-    early_frames : int
-        Frames (after the first) over which ``A`` is set.
+    early_frames : int, optional
+        Frames (after the first) over which ``A`` is set; default: the first 2 % of the window
+        (at least 3), short against the diffusion time of the walls a record resolves (the
+        1 mm hole of the Plexiglas sample departs from the reference after ~0.1 tau = 0.9 s;
+        its 50 s record gives 5 frames = 1 s).
+    amplitude_smoothing_px : float
+        Gaussian smoothing of the early-frame sum before it sets ``A`` (0: none).
     """
     n, h, w = frames.shape
     grid = np.asarray(grid_m, dtype=np.float64)
+    if early_frames is None:
+        early_frames = max(3, round(0.02 * n))
     if grid.size < 3 or n < early_frames + 2:
         raise AnalysisError("time-domain fit needs >= 3 thicknesses and > early_frames frames")
     curves = np.stack([np.asarray(forward(float(z), times_s), np.float64) for z in grid])
@@ -68,10 +75,12 @@ def time_domain_thickness(
         raise AnalysisError("the model does not rise over the early frames: no amplitude")
     g2 = (curves * curves).mean(axis=1)
     flat = frames.reshape(n, -1)
-    # Illumination varies slowly across the image, frame noise does not: the early sum is
-    # smoothed over a few pixels so that A carries less noise than the contrast it scales.
     early_sum = np.asarray(frames[early], dtype=np.float64).sum(axis=0)
-    amp_map = ndimage.gaussian_filter(early_sum, amplitude_smoothing_px, mode="nearest")
+    amp_map = (
+        ndimage.gaussian_filter(early_sum, amplitude_smoothing_px, mode="nearest")
+        if amplitude_smoothing_px > 0
+        else early_sum
+    )
     amp_all = amp_map.ravel() / ref_early
     z = np.empty(h * w)
     rel = np.empty(h * w)

@@ -1,0 +1,114 @@
+"""``thermoplan analyse`` on the four shared thermography files, with the options a user gives.
+
+Ground truth: ../shared/data/README.md (pyThermoNDT SimulationParameter and DefectMask, the
+Plexiglas manual's hole depths). Stated results (asserted; measured values in brackets):
+
+- Simulation_Data1 (1.3 mm plate), only ``--diffusivity-m2s``: excitation read from the file
+  (a pulse, source metadata); median thickness of the sound pixels within 2 % of 1.3 mm
+  [1.2998 mm]; ``defects.npy`` IoU against DefectMask >= 0.36, the peer's [0.80]; < 1 % of the
+  sound pixels flagged defect or thin [0.73 %].
+- example-data2 (3.8 mm plate with losses the adiabatic model ignores), only
+  ``--diffusivity-m2s``: no pixel gets an OK thickness, each unresolved pixel carries its reason
+  (model_misfit) [all 10,000]; < 1 % of the sound pixels flagged defect or thin [0 %]. Its
+  defect is not found (IoU 0 against the peer's 0.13): a known miss, reported in the bench.
+- Plexiglas (5 mm PMMA, step heating), ``--excitation step --diffusivity-m2s 1.1e-7`` with a
+  sound strip as the reference of known 5 mm: each hole centre's depth within 15 % of 1, 2,
+  3 mm and in that order [1.13, 1.95, 3.14 mm].
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from service.cli import app
+
+pytestmark = [pytest.mark.shared_data, pytest.mark.slow]
+
+ALPHA_HOST = "4.4689e-7"  # alpha3_mat of both pyThermoNDT files (README)
+
+
+def _file(shared_data: Path, name: str) -> Path:
+    path = shared_data / "thermography" / name
+    if not path.is_file():
+        pytest.skip(f"{path} is absent")
+    return path
+
+
+def _run(src: Path, out: Path, *args: str) -> dict[str, Any]:
+    result = CliRunner().invoke(app, ["analyse", str(src), "--out", str(out), *args])
+    assert result.exit_code == 0, result.output
+    return dict(json.loads((out / "summary.json").read_text()))
+
+
+def _mask(src: Path) -> np.ndarray:
+    with h5py.File(src, "r") as h5:
+        return np.asarray(h5["GroundTruth/DefectMask"][()]) > 0
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / (a | b).sum())
+
+
+def _sound_flagged(out: Path, sound: np.ndarray) -> float:
+    flags = np.load(out / "flags.npy")
+    return float(np.isin(flags[sound], (1, 2)).mean())  # thin or defect
+
+
+def test_simulation_data1(shared_data: Path, tmp_path: Path) -> None:
+    src = _file(shared_data, "Simulation_Data1.hdf5")
+    summary = _run(src, tmp_path, "--diffusivity-m2s", ALPHA_HOST)
+    assert summary["excitation"]["kind"] == "pulse"
+    assert summary["excitation"]["source"] == "metadata"
+    mask = _mask(src)
+    z = np.load(tmp_path / "thickness_m.npy")
+    assert np.nanmedian(z[~mask]) == pytest.approx(1.3e-3, rel=0.02)
+    defects = np.load(tmp_path / "defects.npy")
+    assert defects.dtype == bool and np.load(tmp_path / "defect_score.npy").shape == mask.shape
+    assert _iou(defects, mask) >= 0.36
+    assert _sound_flagged(tmp_path, ~mask) < 0.01
+    assert sum(summary["thickness"]["reasons"].values()) == mask.size
+
+
+def test_example_data2_is_honestly_unresolved(shared_data: Path, tmp_path: Path) -> None:
+    src = _file(shared_data, "example-data2.hdf5")
+    summary = _run(src, tmp_path, "--diffusivity-m2s", ALPHA_HOST)
+    mask = _mask(src)
+    assert summary["thickness"]["ok"] == 0
+    flags = np.load(tmp_path / "flags.npy")
+    reasons = np.load(tmp_path / "reasons.npy")
+    unresolved = flags == 3
+    assert np.all(reasons[unresolved] >= 3)  # each with a reason code, never "none"
+    assert np.all(np.isnan(np.load(tmp_path / "thickness_m.npy")[unresolved]))
+    assert summary["thickness"]["reasons"].get("model_misfit", 0) > 0.9 * mask.size
+    assert _sound_flagged(tmp_path, ~mask) < 0.01
+
+
+def test_plexiglas_hole_depths(shared_data: Path, tmp_path: Path) -> None:
+    src = _file(shared_data, "sample32x32.mat")
+    args = ("--excitation", "step", "--diffusivity-m2s", "1.1e-7")
+    summary = _run(
+        src, tmp_path, *args, "--reference", "0,29,96,32", "--nominal-thickness-m", "5e-3"
+    )
+    exc = summary["excitation"]
+    assert (exc["kind"], exc["duration_s"], exc["source"]) == ("step", None, "user")
+    assert exc["start_s"] <= 0.2  # detected within a frame of the record's start (5 Hz)
+    assert summary["pulse"]["window"] == "from_pulse_start"
+    z = np.load(tmp_path / "thickness_m.npy")
+    depths = [float(np.nanmedian(z[12:20, 32 * t + 12 : 32 * t + 20])) for t in range(3)]
+    for depth, truth in zip(depths, (1e-3, 2e-3, 3e-3), strict=True):
+        assert depth == pytest.approx(truth, rel=0.15), depths
+    assert depths[0] < depths[1] < depths[2]
+
+
+def test_plexiglas_needs_the_excitation(shared_data: Path, tmp_path: Path) -> None:
+    src = _file(shared_data, "sample32x32.mat")
+    result = CliRunner().invoke(app, ["analyse", str(src), "--out", str(tmp_path)])
+    assert result.exit_code == 2
+    assert "--excitation" in result.output and "Traceback" not in result.output
