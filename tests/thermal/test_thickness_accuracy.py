@@ -42,7 +42,7 @@ def slabs() -> tuple[Thermogram, np.ndarray]:
 def test_every_wall_within_tolerance(
     slabs: tuple[Thermogram, np.ndarray], method: str, tolerance: float
 ) -> None:
-    th, truth = slabs
+    th, _ = slabs
     res = analyse(th, AnalysisOptionsModel(method=method, diffusivity_m2s=ALPHA))
     assert np.all(res.thickness.flags == OK)
     z = res.thickness.thickness_m
