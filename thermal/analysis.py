@@ -311,6 +311,106 @@ def _display(res: PPTResult, tm: ThicknessMap) -> int:
     return int(np.argmax(spread / (phase_noise(res.phase)[1:] + 1e-12))) + 1
 
 
+@dataclass(frozen=True)
+class _Setup:
+    """The resolved options and the preprocessed window every later stage works on."""
+
+    opts: AnalysisOptionsModel
+    heating: Heating
+    window: Window
+    extension: Extension
+    seq: CoolingSequence
+    c1: float
+    f_max_hz: float
+    cool: int  # first frame of the cooling inside the window (0: the window is the cooling)
+
+
+def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
+    _check(opts)
+    if opts.reference is not None:
+        _box_mask(thermogram.shape, opts.reference)  # checked before any work
+    heating = resolved_heating(thermogram, opts)
+    window = resolved_window(opts, heating)
+    pre = PreprocessOptions(
+        cold_frames=opts.cold_frames,
+        window=window,
+        window_start_s=opts.window_start_s,
+        window_end_s=opts.window_end_s,
+        smoothing_frames=opts.smoothing_frames,
+    )
+    seq = cooling_sequence(thermogram, pre, heating)
+    c1 = resolved_c1(opts, window)
+    # Bins above the blind frequency of the table's thinnest wall carry no information.
+    alpha = resolved_material(opts).diffusivity_m2s
+    f_max = alpha * (2.0 * max(c1, 1.82) / opts.grid_min_m) ** 2 / np.pi
+    # The detector and the adequacy check use the cooling wherever there is one.
+    cool = seq.pulse.end_index - seq.pulse.start_index if window == "from_pulse_start" else 0
+    if seq.frames.shape[0] - cool < 8:
+        cool = 0
+    return _Setup(opts, heating, window, resolved_extension(opts, window), seq, c1, f_max, cool)
+
+
+def _defects(su: _Setup, alpha: float) -> DefectMap:
+    """The detector on the plain FFT of the cooling (the peer's image): a window from the
+    pulse start would add the heating's own phase to every pixel."""
+    opts, seq = su.opts, su.seq
+    plain = ppt(
+        seq.frames[su.cool :], seq.dt_s, PPTOptions(max_freq_hz=su.f_max_hz, window=opts.fft_window)
+    )
+    return detect_defects(
+        plain,
+        reference=opts.reference,
+        options=DefectOptions(
+            smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold
+        ),
+        diffusivity_m2s=None if su.heating.heats_to_the_end else alpha,
+        c1=resolved_c1(opts, "cooling") if su.cool or su.window == "cooling" else su.c1,
+    )
+
+
+def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Material, Forward]:
+    """The material (given, or fitted on the sound area) and the forward model of every stage."""
+    opts = su.opts
+    material = resolved_material(opts)
+    if opts.fit_material:
+        sound = _box_mask(shape, opts.reference) if opts.reference else ~defects.defects
+        material = _fit_material(su.seq, su.heating, material, sound, opts)
+    if opts.reference is None or opts.nominal_thickness_m is None:
+        return material, material.forward(su.heating)
+    if opts.fit_material or material.model != "slab":
+        raise AnalysisError(
+            "--reference with --nominal-thickness-m makes the sound area the model's input; "
+            "it needs the slab (--diffusivity-m2s) and no --fit-material"
+        )
+    forward = reference_forward(
+        su.seq.times_s,
+        _sound_curve(su.seq, _box_mask(shape, opts.reference)),
+        material.diffusivity_m2s,
+        opts.nominal_thickness_m,
+    )
+    return replace(material, model="slab_relative_to_reference"), forward
+
+
+def _thickness(
+    su: _Setup, res: PPTResult, material: Material, forward: Forward, ppt_opts: PPTOptions
+) -> tuple[ThicknessMap, float, np.ndarray]:
+    """Thickness map, the C1 used and the grid of the adequacy check."""
+    opts, seq = su.opts, su.seq
+    limits = ThicknessLimits(min_m=opts.min_thickness_m)
+    grid = np.linspace(opts.grid_min_m, opts.grid_max_m, opts.grid_size)
+    c1 = su.c1
+    if opts.method == "blind":
+        alpha = material.diffusivity_m2s
+        tm, c1 = _blind(seq, res, forward, alpha, c1, ppt_opts, su.heating, opts)
+        grid = np.geomspace(opts.grid_min_m, opts.grid_max_m, _ADEQUACY_GRID)
+    elif material.model == "slab_relative_to_reference":
+        tm = time_domain_thickness(seq.frames, seq.times_s, forward, grid, limits=limits)
+    else:
+        table = build_phase_table(forward, grid, seq.times_s, seq.dt_s, ppt_opts)
+        tm = model_thickness(res, table, limits=limits)
+    return _beyond_window(tm, material.diffusivity_m2s, float(seq.times_s[-1])), c1, grid
+
+
 def analyse(
     thermogram: Thermogram,
     options: AnalysisOptionsModel | None = None,
@@ -327,106 +427,44 @@ def analyse(
     opts = options or AnalysisOptionsModel()
     report = progress or (lambda _s, _f, _m: None)
     t0 = time.perf_counter()
-    _check(opts)
-    if opts.reference is not None:
-        _box_mask(thermogram.shape, opts.reference)  # checked before any work
-    heating = resolved_heating(thermogram, opts)
-    window = resolved_window(opts, heating)
-    extension = resolved_extension(opts, window)
-    report("preprocess", 0.0, f"{heating.kind} heating, {window} window")
-    pre = PreprocessOptions(
-        cold_frames=opts.cold_frames,
-        window=window,
-        window_start_s=opts.window_start_s,
-        window_end_s=opts.window_end_s,
-        smoothing_frames=opts.smoothing_frames,
-    )
-    seq = cooling_sequence(thermogram, pre, heating)
-    material = resolved_material(opts)
-    c1 = resolved_c1(opts, window)
-    # Bins above the blind frequency of the table's thinnest wall carry no information.
-    f_max = material.diffusivity_m2s * (2.0 * max(c1, 1.82) / opts.grid_min_m) ** 2 / np.pi
+    su = _setup(thermogram, opts)
+    seq = su.seq
+    report("preprocess", 0.0, f"{su.heating.kind} heating, {su.window} window")
     report("defects", 0.1, "phase contrast against the sound area")
-    # The detector scores the plain FFT of the cooling wherever there is one (the peer's
-    # image); a window from the pulse start adds the heating's own phase to every pixel.
-    cool = seq.pulse.end_index - seq.pulse.start_index if window == "from_pulse_start" else 0
-    if seq.frames.shape[0] - cool < 8:
-        cool = 0
-    plain = ppt(seq.frames[cool:], seq.dt_s, PPTOptions(max_freq_hz=f_max, window=opts.fft_window))
-    defect_opts = DefectOptions(
-        smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold
-    )
-    defects = detect_defects(
-        plain,
-        reference=opts.reference,
-        options=defect_opts,
-        diffusivity_m2s=None if heating.heats_to_the_end else material.diffusivity_m2s,
-        c1=resolved_c1(opts, "cooling") if cool or window == "cooling" else c1,
-    )
-    if opts.fit_material:
-        report("material", 0.2, "fitting the slab on the sound area")
-        sound = (
-            _box_mask(thermogram.shape, opts.reference)
-            if opts.reference is not None
-            else ~defects.defects
-        )
-        material = _fit_material(seq, heating, material, sound, opts)
-    forward = material.forward(heating)
-    if opts.reference is not None and opts.nominal_thickness_m is not None:
-        if opts.fit_material or material.model != "slab":
-            raise AnalysisError(
-                "--reference with --nominal-thickness-m makes the sound area the model's input; "
-                "it needs the slab (--diffusivity-m2s) and no --fit-material"
-            )
-        forward = reference_forward(
-            seq.times_s,
-            _sound_curve(seq, _box_mask(thermogram.shape, opts.reference)),
-            material.diffusivity_m2s,
-            opts.nominal_thickness_m,
-        )
-        material = replace(material, model="slab_relative_to_reference")
+    defects = _defects(su, resolved_material(opts).diffusivity_m2s)
+    report("material", 0.2, "fitted on the sound area" if opts.fit_material else "as given")
+    material, forward = _model(su, defects, thermogram.shape)
     ppt_opts = PPTOptions(
         window=opts.fft_window,
         zero_pad_factor=opts.zero_pad_factor,
-        max_freq_hz=f_max,
-        extension=extension,
+        max_freq_hz=su.f_max_hz,
+        extension=su.extension,
     )
-    report("ppt", 0.3, f"{seq.frames.shape[0]} frames, up to {f_max:.3g} Hz")
+    report("ppt", 0.3, f"{seq.frames.shape[0]} frames, up to {su.f_max_hz:.3g} Hz")
     res = ppt_sequence(seq, ppt_opts)
     report("thickness", 0.5, opts.method)
-    if opts.method == "blind":
-        tm, c1 = _blind(seq, res, forward, material.diffusivity_m2s, c1, ppt_opts, heating, opts)
-        grid = np.geomspace(opts.grid_min_m, opts.grid_max_m, _ADEQUACY_GRID)
-    elif material.model == "slab_relative_to_reference":
-        grid = np.linspace(opts.grid_min_m, opts.grid_max_m, opts.grid_size)
-        limits = ThicknessLimits(min_m=opts.min_thickness_m)
-        tm = time_domain_thickness(seq.frames, seq.times_s, forward, grid, limits=limits)
-    else:
-        grid = np.linspace(opts.grid_min_m, opts.grid_max_m, opts.grid_size)
-        table = build_phase_table(forward, grid, seq.times_s, seq.dt_s, ppt_opts)
-        tm = model_thickness(res, table, limits=ThicknessLimits(min_m=opts.min_thickness_m))
-    tm = _beyond_window(tm, material.diffusivity_m2s, float(seq.times_s[-1]))
+    tm, c1, grid = _thickness(su, res, material, forward, ppt_opts)
     report("adequacy", 0.8, "time-domain residual against the model")
-    # Checked on the cooling where there is one (as the detector): during the heating the
-    # pulse's exact shape, which no thickness changes, would dominate the residual.
+    # On the cooling where there is one: during the heating the pulse's exact shape, which
+    # no thickness changes, would dominate the residual.
     adequacy = model_adequacy(
-        seq.frames[cool:],
-        seq.times_s[cool:],
+        seq.frames[su.cool :],
+        seq.times_s[su.cool :],
         tm.thickness_m,
         forward,
         grid,
         max_misfit=opts.max_misfit,
     )
-    if heating.heats_to_the_end:
+    if su.heating.heats_to_the_end:
         defects = _depths_from_thickness(defects, tm)
     tm = _merge_flags(tm, adequacy, defects)
     k = _display(res, tm)
     report("done", 1.0, "analysis finished")
     return AnalysisResult(
         options=opts,
-        heating=heating,
-        window=window,
-        extension=extension,
+        heating=su.heating,
+        window=su.window,
+        extension=su.extension,
         sequence=seq,
         ppt=res,
         thickness=tm,
