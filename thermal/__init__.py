@@ -1,8 +1,12 @@
 """Thermal physics and thermogram processing (no web imports).
 
-Modules: ``laminate``, ``excitation``, ``quadrupole`` (exact 1-D), ``fe1d``, ``fe3d``,
-``simulate``, ``thermogram`` (the sequence type), ``io`` (readers/writers), ``preprocess``,
-``ppt`` (pulsed phase thermography), ``thickness``, ``mapping``. Units are SI, temperatures in K.
+Modules: ``laminate``, ``excitation`` (the lamp), ``quadrupole`` (exact 1-D), ``fe1d``,
+``fe3d``, ``simulate``, ``thermogram`` (the sequence type), ``io`` (readers/writers),
+``heating`` (flash / pulse / step of a record), ``slab`` (1-D slab under any heating),
+``preprocess``, ``ppt`` (pulsed phase thermography), ``thickness`` (forward models, blind
+frequency, model inversion, flags), ``adequacy`` (does the model describe the pixel),
+``defects`` (defect maps), ``material_fit`` (slab parameters on a sound area),
+``analysis`` + ``analysis_options`` (the pipeline), ``mapping``. Units are SI, temperatures in K.
 
 Exception tree (``thermal.errors``)::
 

@@ -58,7 +58,7 @@ class SlabParameters:
 
 @dataclass(frozen=True)
 class SlabFit:
-    """Result of :func:`fit_slab`: parameters, amplitude and relative rms misfit."""
+    """Result of :func:`fit_slab`: parameters, amplitude and rms relative misfit."""
 
     parameters: SlabParameters
     amplitude: float
@@ -84,7 +84,11 @@ def slab_misfit(
     observed: np.ndarray,
     heating: Heating,
 ) -> np.ndarray:
-    """Residual (n,) of ``observed`` against the best-scaled slab curve, relative to its rms.
+    """Relative residual (n,) of ``observed`` against the scaled slab curve, sample by sample.
+
+    ``observed / g`` is the amplitude wherever the model holds; its relative spread is the
+    residual (as in :mod:`thermal.adequacy`), so the late frames, where losses show, weigh as
+    much as the peak. ``observed`` must not cross zero (a rise above the cold frames).
 
     Parameters
     ----------
@@ -96,9 +100,9 @@ def slab_misfit(
         Rise of the reference area, K.
     """
     g = _model(times_s, _with(fixed, names, values), heating)
-    a = float(g @ observed) / max(float(g @ g), 1e-300)
-    scale = max(float(np.sqrt(np.mean(observed**2))), 1e-300)
-    return np.asarray((observed - a * g) / (scale * np.sqrt(observed.size)))
+    ratio = observed / np.where(np.abs(g) > 1e-300, g, 1e-300)
+    a = float(np.mean(ratio))
+    return np.asarray((ratio / a - 1.0) / np.sqrt(observed.size))
 
 
 def least_squares_minimize(
@@ -109,6 +113,31 @@ def least_squares_minimize(
 ) -> np.ndarray:
     """Default minimiser: scipy trust-region reflective least squares within the bounds."""
     return np.asarray(least_squares(residual, x0, bounds=(lower, upper), x_scale=1.0).x)
+
+
+# Starting points tried per parameter (factors on the initial value, or absolute values): a
+# weak loss barely moves the curve, so a local search started at Bi = 1e-3 never finds 0.2.
+_STARTS = {"diffusion_time_s": (0.5, 1.0, 2.0), "biot": (1e-3, 0.03, 0.3), "lag_s": (1.0,)}
+
+
+def _best_start(
+    residual: Callable[[np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    free: tuple[str, ...],
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> np.ndarray:
+    """The lowest-cost point of a small grid around ``x0`` (log space, within the bounds)."""
+    axes = []
+    for i, name in enumerate(free):
+        if name == "biot":
+            axes.append(np.log(np.asarray(_STARTS[name])))
+        else:
+            axes.append(x0[i] + np.log(np.asarray(_STARTS[name])))
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(free))
+    grid = np.clip(grid, lower, upper)
+    costs = [float(np.sum(residual(x) ** 2)) for x in grid]
+    return np.asarray(grid[int(np.argmin(costs))])
 
 
 def fit_slab(
@@ -140,9 +169,10 @@ def fit_slab(
     def residual(x: np.ndarray) -> np.ndarray:
         return slab_misfit(np.exp(x), free, initial, times_s, obs, heating)
 
-    x = minimize(residual, x0, lower, upper)
+    x = minimize(residual, _best_start(residual, x0, free, lower, upper), lower, upper)
     params = _with(initial, free, np.exp(x))
     g = _model(times_s, params, heating)
-    amp = float(g @ obs) / max(float(g @ g), 1e-300)
-    misfit = float(np.sqrt(np.mean((obs - amp * g) ** 2)) / np.sqrt(np.mean(obs**2)))
+    ratio = obs / np.where(np.abs(g) > 1e-300, g, 1e-300)
+    amp = float(np.mean(ratio))
+    misfit = float(np.sqrt(np.mean((ratio / amp - 1.0) ** 2)))
     return SlabFit(params, amp, misfit, tuple(free))
