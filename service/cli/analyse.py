@@ -135,25 +135,9 @@ def register(app: typer.Typer) -> None:
             3.0, "--defect-threshold", help="Defects: robust z of the phase delay."
         ),
     ) -> None:
-        values: dict[str, Any] = {
-            "method": method,
-            "model": model,
-            "diffusivity_m2s": diffusivity_m2s,
-            "excitation": excitation,
-            "pulse_s": pulse_s,
-            "lag_s": lag_s,
-            "fit_material": fit_material,
-            "nominal_thickness_m": nominal_thickness_m,
-            "reference": _parse_box(reference),
-            "cold_frames": cold_frames,
-            "c1": c1,
-            "calibrate_c1": calibrate_c1,
-            "window": window,
-            "extension": extension,
-            "min_thickness_m": min_thickness_m,
-            "max_misfit": max_misfit,
-            "defect_threshold": defect_threshold,
-        }
+        # Every parameter named after an options field is that field (the flag's name).
+        values = {k: v for k, v in locals().items() if k in AnalysisOptionsModel.model_fields}
+        values["reference"] = _parse_box(reference)
         opts = _options(values)
         # Imported here, not at the top: every ``thermoplan`` command (serve, worker) imports
         # this module to register, and the processing stack (scipy, matplotlib) would add

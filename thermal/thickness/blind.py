@@ -254,12 +254,7 @@ def blind_frequency_thickness(
     confidence = (step / sigma) ** 2 / (1.0 + (step / sigma) ** 2)
     band = np.flatnonzero(keep[1:n_valid]) + 1
     lobe = (np.abs(contrast[band]) / (noise[band, None] + 1e-12)).max(axis=0)
-    reasons = np.zeros(z.shape, dtype=np.uint8)
-    # A lobe that outlasts the band only bounds z from above: thinner than the record resolves.
-    reasons[~np.isfinite(fb)] = Reason.THINNER_THAN_BAND
-    # No lobe above the noise: as thick as the reference (or thicker than the band resolves).
-    reasons[(fb == 0.0) | (lobe < min_snr)] = Reason.NO_CONTRAST
-    flags, reasons = limit_flags(z, lim, reasons)
+    flags, reasons = _blind_flags(z, fb, lobe, min_snr, lim)
     bad = reasons >= Reason.NO_CONTRAST
     z = np.where(bad, np.nan, z)
     confidence = np.where(bad, 0.0, confidence)
@@ -276,6 +271,18 @@ def blind_frequency_thickness(
         blind_freq_hz=fb.reshape(h, w),
         params=params,
     )
+
+
+def _blind_flags(
+    z: np.ndarray, fb: np.ndarray, lobe: np.ndarray, min_snr: float, limits: ThicknessLimits
+) -> tuple[np.ndarray, np.ndarray]:
+    """Flags and reasons of the blind method (see :mod:`thermal.thickness.flags`)."""
+    reasons = np.zeros(z.shape, dtype=np.uint8)
+    # A lobe that outlasts the band only bounds z from above: thinner than the record resolves.
+    reasons[~np.isfinite(fb)] = Reason.THINNER_THAN_BAND
+    # No lobe above the noise: as thick as the reference (or thicker than the band resolves).
+    reasons[(fb == 0.0) | (lobe < min_snr)] = Reason.NO_CONTRAST
+    return limit_flags(z, limits, reasons)
 
 
 def resolvable_thicknesses(
