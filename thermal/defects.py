@@ -13,7 +13,8 @@ Rule (documented threshold, no tuning per file):
 3. ``score`` = (sound - phase) / sigma, with sigma the robust spread (1.4826 MAD) of the
    sound pixels: a subsurface defect delays the response, so its phase is lower.
 4. ``defects = score > threshold`` (3: a Gaussian sound area crosses it at 0.13 % of its
-   pixels), then components smaller than ``min_pixels`` are dropped.
+   pixels), each connected region cut at half its peak score (half-maximum sizing), then
+   components smaller than ``min_pixels`` are dropped.
 
 Depth: for each connected defect region, the blind frequency of its median phase contrast
 against the sound phase, ``depth = C1 sqrt(alpha / (pi f_b))``, where the band resolves one.
@@ -84,7 +85,10 @@ def sound_surface(image: np.ndarray, order: int = 2, iterations: int = 4) -> np.
     cols = [xs**i * ys**j for i in range(order + 1) for j in range(order + 1 - i)]
     design = np.stack(cols, axis=1)
     b = image.ravel().astype(np.float64)
-    keep = np.ones(b.size, dtype=bool)
+    # Start from the median, not a plain least-squares fit: a strong defect would bend the
+    # first surface enough to hide itself in the spread.
+    dev = np.abs(b - np.median(b))
+    keep = dev < 2.5 * 1.4826 * np.median(dev) + 1e-15
     coef = np.zeros(design.shape[1])
     for _ in range(iterations):
         coef = np.linalg.lstsq(design[keep], b[keep], rcond=None)[0]
@@ -131,6 +135,12 @@ def detect_defects(
     sigma = 1.4826 * float(np.median(np.abs(spread - np.median(spread)))) + 1e-12
     score = delay / sigma
     labels, n = ndimage.label(score > opts.threshold)
+    if n:
+        # Each region ends at half its peak contrast (the usual half-maximum sizing): with a
+        # strong defect the smoothed halo stays above the threshold far past the edge.
+        peaks = np.asarray(ndimage.maximum(score, labels, index=np.arange(1, n + 1)))
+        half = np.concatenate([[np.inf], 0.5 * peaks])[labels]
+        labels, n = ndimage.label((labels > 0) & (score >= half))
     sizes = np.bincount(labels.ravel(), minlength=n + 1)
     big = np.flatnonzero(sizes >= opts.min_pixels)
     big = big[big > 0]

@@ -5,15 +5,15 @@ Plexiglas manual's hole depths). Stated results (asserted; measured values in br
 
 - Simulation_Data1 (1.3 mm plate), only ``--diffusivity-m2s``: excitation read from the file
   (a pulse, source metadata); median thickness of the sound pixels within 2 % of 1.3 mm
-  [1.2998 mm]; ``defects.npy`` IoU against DefectMask >= 0.36, the peer's [0.80]; < 1 % of the
-  sound pixels flagged defect or thin [0.73 %].
+  [1.2998 mm]; ``defects.npy`` IoU against DefectMask >= 0.36, the peer's [0.69]; < 1 % of the
+  sound pixels flagged defect or thin [0.15 %].
 - example-data2 (3.8 mm plate with losses the adiabatic model ignores), only
   ``--diffusivity-m2s``: no pixel gets an OK thickness, each unresolved pixel carries its reason
   (model_misfit) [all 10,000]; < 1 % of the sound pixels flagged defect or thin [0 %]. Its
   defect is not found (IoU 0 against the peer's 0.13): a known miss, reported in the bench.
 - Plexiglas (5 mm PMMA, step heating), ``--excitation step --diffusivity-m2s 1.1e-7`` with a
   sound strip as the reference of known 5 mm: each hole centre's depth within 15 % of 1, 2,
-  3 mm and in that order [1.13, 1.95, 3.14 mm].
+  3 mm and in that order [1.12, 1.95, 3.14 mm].
 """
 
 from __future__ import annotations
