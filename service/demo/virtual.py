@@ -37,7 +37,7 @@ from service.demo.report import write_report_folder
 from service.twin import DigitalTwin
 from service.twin.inspect import VirtualInspection, inspect_virtually
 from service.twin.scenario import demo_defect, table2_patches
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
 from thermal.boundary import Boundary
 from thermal.excitation import Excitation
 from thermal.fe1d import solve_fe1d
@@ -118,7 +118,7 @@ def _thickness_study(part: Any, seed: int) -> tuple[list[dict[str, Any]], dict[s
         for method in ("blind", "model"):
             # the blind method's C1 calibrated on the thermal model (the paper's 1.82 assumes
             # a flash; thermal.thickness.calibrate_c1)
-            opts = AnalysisOptions(
+            opts = AnalysisOptionsModel(
                 method=method, cold_frames=COLD_FRAMES, calibrate_c1=method == "blind"
             )
             res = analyse(thermo, opts)

@@ -14,8 +14,9 @@ from api_schemas.analysis import AnalysisOptionsModel
 from planning.parts import Part
 from service.twin.camera import DigitalTwin
 from service.twin.evaluate import DefectScore, Table2Row, score_defect, table2_rows
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
 from thermal.mapping import CameraView, MeshMap, map_to_mesh
+from thermal.thermogram import Thermogram
 
 __all__ = ["DEFECT_WALL_FRACTION", "VirtualInspection", "inspect_virtually"]
 
@@ -45,9 +46,9 @@ class VirtualInspection:
     seconds: dict[str, float]
 
 
-def _thickness_map(thermogram: object, options: AnalysisOptionsModel) -> np.ndarray:
+def _thickness_map(thermogram: Thermogram, options: AnalysisOptionsModel) -> np.ndarray:
     """The analysis' per-pixel wall (h, w) m; the one call into the processing."""
-    result = analyse(thermogram, AnalysisOptions.from_schema(options))  # type: ignore[arg-type]
+    result = analyse(thermogram, options)
     return np.asarray(result.thickness.thickness_m, dtype=np.float64)
 
 

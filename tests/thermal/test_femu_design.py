@@ -9,7 +9,7 @@ import pytest
 
 from api_schemas.analysis import AnalysisOptionsModel
 from api_schemas.thermal import LaminateModel, SimulationSpecModel
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
 from thermal.errors import ThermalError
 from thermal.excitation import Excitation
 from thermal.femu.design import DesignLimits, DesignObjective, design_excitation, pareto_front
@@ -33,7 +33,7 @@ def _independent_thickness(design: dict[str, float], netd: float, pixels: int, s
     )
     rng = np.random.default_rng(seed)
     frames = tg.frames[:, :1, :1] + rng.normal(0.0, netd, (tg.n_frames, 1, pixels))
-    res = analyse(dataclasses.replace(tg, frames=frames), AnalysisOptions(cold_frames=cold))
+    res = analyse(dataclasses.replace(tg, frames=frames), AnalysisOptionsModel(cold_frames=cold))
     return float(np.nanmedian(res.thickness.thickness_m))
 
 

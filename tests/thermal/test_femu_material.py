@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 
 from api_schemas.thermal import LaminateModel, SimulationSpecModel
+from thermal.boundary import Boundary
 from thermal.errors import ThermalError
+from thermal.excitation import Excitation
+from thermal.fe1d import Fe1dOptions
 from thermal.femu.material import (
     MaterialObjective,
     fit_material,
@@ -17,8 +20,9 @@ from thermal.femu.material import (
     with_diffusivity,
 )
 from thermal.femu.objective import CameraNoise, add_camera_noise
-from thermal.laminate import paper_cfrp
-from thermal.simulate import SimulationSpec
+from thermal.laminate import Laminate, paper_cfrp
+from thermal.simulate import Sampling, simulate
+from thermal.thermogram import Thermogram
 
 SPEC = SimulationSpecModel(laminate=LaminateModel(preset="paper_cfrp", thickness_m=2.64e-3))
 NAMES = ("diffusivity_m2s", "absorbed_fraction", "h_w_m2k")
@@ -26,18 +30,39 @@ BOUNDS = np.array([[2e-7, 8e-7], [0.5, 1.0], [2.0, 30.0]])
 TRUTH = (3.9e-7, 0.82, 14.0)
 
 
+def _simulated(spec: SimulationSpecModel, **replace: object) -> Thermogram:
+    """``spec`` simulated with some of its domain objects replaced (laminate, excitation,
+    boundary)."""
+    parts = {
+        "laminate": Laminate.from_schema(spec.laminate),
+        "excitation": Excitation.from_schema(spec.excitation),
+        "boundary": Boundary.from_schema(spec.boundary),
+    }
+    parts.update(replace)
+    return simulate(
+        parts["laminate"],  # type: ignore[arg-type]
+        parts["excitation"],  # type: ignore[arg-type]
+        Sampling.from_schema(spec.sampling),
+        spec.model,
+        parts["boundary"],  # type: ignore[arg-type]
+        fe1d_options=Fe1dOptions(radiation=spec.radiation),
+    )
+
+
 def _measured() -> MaterialObjective:
     """fe1d with nonlinear radiation (the fit uses the linearised quadrupole), 50 mK noise."""
-    base = SimulationSpec.from_schema(SPEC.model_copy(update={"model": "fe1d"}))
+    spec = SPEC.model_copy(update={"model": "fe1d"})
+    assert spec.radiation == "nonlinear"
     alpha, af, h = TRUTH
-    sim = dataclasses.replace(
-        base,
-        laminate=with_diffusivity(base.laminate, alpha),
-        excitation=dataclasses.replace(base.excitation, absorbed_fraction=af),
-        boundary=dataclasses.replace(base.boundary, h_front_w_m2k=h, h_back_w_m2k=h),
+    base_exc = Excitation.from_schema(spec.excitation)
+    base_bnd = Boundary.from_schema(spec.boundary)
+    tg = _simulated(
+        spec,
+        laminate=with_diffusivity(Laminate.from_schema(spec.laminate), alpha),
+        excitation=dataclasses.replace(base_exc, absorbed_fraction=af),
+        boundary=dataclasses.replace(base_bnd, h_front_w_m2k=h, h_back_w_m2k=h),
     )
-    assert sim.radiation == "nonlinear"
-    noisy = add_camera_noise(sim.run(), CameraNoise(netd_k=0.05, pixels=16, seed=3))
+    noisy = add_camera_noise(tg, CameraNoise(netd_k=0.05, pixels=16, seed=3))
     return MaterialObjective(SPEC, NAMES, measured_curve(noisy))
 
 

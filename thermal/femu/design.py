@@ -35,7 +35,7 @@ from thermal.errors import ThermalError
 from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize
 from thermal.femu.evaluator import Evaluation, FERun
 from thermal.femu.objective import CameraNoise, add_camera_noise, pipeline_thickness
-from thermal.simulate import SimulationSpec
+from thermal.simulate import simulate_spec
 
 __all__ = [
     "DESIGN_PARAMETERS",
@@ -152,7 +152,7 @@ class DesignObjective:
         errors, peaks, found = [], [], []
         for target in self.targets_m:
             spec = self._spec_for(design, target)
-            thermogram = SimulationSpec.from_schema(spec).run()
+            thermogram = simulate_spec(spec)
             peaks.append(float(np.max(thermogram.frames) - spec.boundary.ambient_k))
             options = self.analysis.model_copy(update={"cold_frames": spec.sampling.cold_frames})
             z = pipeline_thickness(add_camera_noise(thermogram, self.noise), options)

@@ -24,13 +24,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from api_schemas.thermal import SimulationSpecModel
+from thermal.boundary import Boundary
 from thermal.errors import ThermalError
+from thermal.excitation import Excitation
 from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize
 from thermal.femu.evaluator import Evaluation
 from thermal.femu.wellposed import illposedness
 from thermal.laminate import Laminate
 from thermal.quadrupole import front_face_rise
-from thermal.simulate import SimulationSpec
 from thermal.thermogram import Thermogram
 
 __all__ = [
@@ -107,13 +108,22 @@ def with_diffusivity(laminate: Laminate, diffusivity_m2s: float) -> Laminate:
 
 
 @dataclass(frozen=True)
+class _Domain:
+    """The simulation's domain objects (built once, from the spec's own ``from_schema``)."""
+
+    laminate: Laminate
+    excitation: Excitation
+    boundary: Boundary
+
+
+@dataclass(frozen=True)
 class MaterialObjective:
     """Misfit of the quadrupole model with parameters x against a measured curve (picklable)."""
 
     spec: SimulationSpecModel
     names: tuple[str, ...]
     measured: MeasuredCurve
-    base: SimulationSpec = field(init=False, repr=False, compare=False)
+    base: _Domain = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         bad = [n for n in self.names if n not in MATERIAL_PARAMETERS]
@@ -128,7 +138,12 @@ class MaterialObjective:
                 "remove excitation.absorbed_flux_w_m2"
             )
         spec = self.spec.model_copy(update={"model": "quadrupole"})
-        object.__setattr__(self, "base", SimulationSpec.from_schema(spec))
+        base = _Domain(
+            Laminate.from_schema(spec.laminate),
+            Excitation.from_schema(spec.excitation),
+            Boundary.from_schema(spec.boundary),
+        )
+        object.__setattr__(self, "base", base)
 
     def values(self, x: np.ndarray) -> dict[str, float]:
         values = {

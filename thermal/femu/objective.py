@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from api_schemas.analysis import AnalysisOptionsModel
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
 from thermal.errors import ThermalError
 from thermal.thermogram import Thermogram
 
@@ -65,7 +65,7 @@ def pipeline_thickness(thermogram: Thermogram, options: AnalysisOptionsModel) ->
     NaN when fewer than half of the pixels get a finite thickness (the pipeline could not
     resolve the wall with this record).
     """
-    result = analyse(thermogram, AnalysisOptions.from_schema(options))
+    result = analyse(thermogram, options)
     z = np.asarray(result.thickness.thickness_m, dtype=np.float64)
     finite = z[np.isfinite(z)]
     if 2 * finite.size < z.size:

@@ -11,7 +11,7 @@ from api_schemas.kinds.analysis import AnalysisJobRequest, AnalysisResultModel
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_thermogram
 from service.jobs.registry import JobKind
-from thermal.analysis import AnalysisOptions, analyse
+from thermal.analysis import analyse
 
 
 def _png(image: np.ndarray) -> bytes:
@@ -23,7 +23,7 @@ def _png(image: np.ndarray) -> bytes:
 def run(request: AnalysisJobRequest, ctx: JobContext) -> AnalysisResultModel:
     ctx.progress("load", 0.0, "reading the thermogram")
     tg = load_thermogram(request.thermogram_id, ctx)
-    result = analyse(tg, AnalysisOptions.from_schema(request.options), ctx.progress)
+    result = analyse(tg, request.options, ctx.progress)
     thickness = np.asarray(result.thickness.thickness_m, dtype=np.float64)
     buf = io.StringIO()
     np.savetxt(buf, thickness, delimiter=",", fmt="%.6g")
