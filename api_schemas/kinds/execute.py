@@ -128,6 +128,12 @@ class ExecuteJobRequest(JobRequestBase):
     dwell_scale: float = Field(
         default=1.0, gt=0.0, le=1.0, description="Shorten every dwell by this factor (tests)."
     )
+    twin: bool = Field(
+        default=True,
+        description="With the simulator adapter: the digital twin records a thermogram at every "
+        "capture, at the pose the robot actually stands at (stored as thermograms for analysis "
+        "jobs). Ignored with the real robot.",
+    )
 
 
 class ExecuteEventModel(Frozen):
@@ -146,6 +152,14 @@ class ExecuteResultModel(Frozen):
 
     kind: Literal["execute"] = "execute"
     adapter: str = Field(description="sim or rsi.")
+    twin_thermogram_ids: list[str] = Field(
+        default_factory=list,
+        description="The digital twin's thermogram of each capture, in visiting order (sha256 "
+        "of thermograms stored for analysis jobs); empty with the real robot.",
+    )
+    twin_viewpoints: list[int] = Field(
+        default_factory=list, description="Viewpoint index of each twin thermogram."
+    )
     completed: bool = Field(
         description="The whole trajectory was streamed and held; false after a safety stop "
         "(see stop_reason and the execution_log.csv artifact)."

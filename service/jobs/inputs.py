@@ -32,6 +32,7 @@ __all__ = [
     "load_job_part",
     "load_motion_job",
     "load_part_and_cell",
+    "load_plan_source",
     "load_thermogram",
     "options_camera",
     "robot",
@@ -126,6 +127,15 @@ def load_coverage_job(job_id: str, ctx: JobContext) -> tuple[CoverageResult, Sou
     data = rec.result["coverage"] if rec.kind == "inspection" else rec.result
     model = CoverageResultModel.model_validate({**data, "kind": "coverage"})
     return CoverageResult.from_schema(model), SourcePlan(rec, ctx)
+
+
+def load_plan_source(job_id: str, ctx: JobContext) -> SourcePlan:
+    """The part and cell a succeeded motion or inspection job planned for."""
+    rec = _source_job("motion_job_id", job_id, ("motion", "inspection"), ctx)
+    if rec.kind == "motion":
+        cov_id = str(rec.request["coverage_job_id"])
+        rec = _source_job("coverage_job_id", cov_id, ("coverage", "inspection"), ctx)
+    return SourcePlan(rec, ctx)
 
 
 def load_motion_job(job_id: str, ctx: JobContext) -> tuple[MotionPlan, SourcePlan]:

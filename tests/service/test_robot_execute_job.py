@@ -63,6 +63,22 @@ def test_plan_then_execute_on_the_simulator(
     # every visited viewpoint's joints were reached
     for vq in plan["viewpoint_q_rad"]:
         assert np.min(np.max(np.abs(q - vq), axis=1)) < np.radians(0.01)
+    # the digital twin recorded a thermogram at every capture; one goes through analysis and
+    # gives back the plate's 3 mm wall (plan -> execute -> analyse, no hardware)
+    assert res["twin_viewpoints"] == plan["order"]
+    assert len(res["twin_thermogram_ids"]) == len(plan["order"])
+    tid = res["twin_thermogram_ids"][0]
+    tg = client.get(f"/v1/thermograms/{tid}").json()
+    assert tg["n_frames"] == 10 + 250 and abs(tg["frame_rate_hz"] - 10.0) < 1e-9
+    ana = _run(client, run_jobs, {"kind": "analysis", "thermogram_id": tid,
+                                  "options": {"cold_frames": 10}})  # fmt: skip
+    wall = np.loadtxt(
+        io.StringIO(client.get(f"/v1/jobs/{ana['id']}/artifacts/thickness_m.csv").text),
+        delimiter=",",
+    )
+    # the plate's pixels read its wall; the rest of the image is the cell behind it
+    near = np.abs(wall[np.isfinite(wall)] - 3.0e-3) < 0.15e-3
+    assert near.sum() > 100, near.sum()  # the first view sees a corner of the plate
 
 
 @pytest.mark.slow

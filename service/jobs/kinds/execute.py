@@ -18,20 +18,29 @@ the controller cycle: queue heavy work (thermogram synthesis) rather than doing 
 from __future__ import annotations
 
 import json
+import tempfile
+import time
 from collections.abc import Callable
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
 from api_schemas.kinds.execute import ExecuteEventModel, ExecuteJobRequest, ExecuteResultModel
 from api_schemas.motion import MotionPlanModel
+from api_schemas.thermal import ExcitationModel, SamplingModel
+from api_schemas.twin import TwinOptionsModel
+from planning.camera import Camera
 from planning.robot import Robot, load_robot
 from service.errors import JobCancelled, JobInputError, RobotAdapterError
 from service.jobs.context import JobContext
+from service.jobs.inputs import load_plan_source
 from service.jobs.registry import JobKind
 from service.robot.adapters import make_adapter
 from service.robot.execution import CaptureWindow, ExecutionEvent, ExecutionReport, ExecutionStopped
 from service.robot.plan_io import plan_trajectory
+from service.twin import DigitalTwin, TwinCapture
+from thermal.io import write_thermogram
 
 __all__ = ["KIND", "CaptureHook", "load_motion_plan", "run", "run_execute"]
 
@@ -136,9 +145,65 @@ def run_execute(
     return result
 
 
+def _twin_options(plan: MotionPlanModel) -> TwinOptionsModel:
+    """The plan's own sequence (cold frames, pulse, cooling; nominal, not dwell-scaled) at
+    10 Hz and 8 x 8 binning: a small record an analysis job can take."""
+    d, rate = plan.dwell, 10.0
+    return TwinOptionsModel(
+        excitation=ExcitationModel(pulse_s=d.pulse_s),
+        sampling=SamplingModel(
+            frame_rate_hz=rate,
+            cold_frames=max(1, round(d.cold_frames_s * rate)),
+            duration_s=d.pulse_s + d.cooling_s,
+        ),
+        pixel_binning=8,
+    )
+
+
+def _store_thermogram(capture: TwinCapture, name: str, ctx: JobContext) -> str:
+    with tempfile.TemporaryDirectory() as tmp:
+        data = write_thermogram(capture.thermogram, Path(tmp) / "twin.npz").read_bytes()
+    digest = ctx.blobs.put("thermogram", data, "npz")
+    n, h, w = capture.thermogram.frames.shape
+    ctx.store.put_resource(
+        "thermogram",
+        digest,
+        {
+            "id": digest,
+            "name": name,
+            "file_type": "npz",
+            "size_bytes": len(data),
+            "n_frames": int(n),
+            "height": int(h),
+            "width": int(w),
+            "frame_rate_hz": float(capture.thermogram.frame_rate_hz),
+            "created_at": time.time(),
+        },
+    )
+    return digest
+
+
 def run(request: ExecuteJobRequest, ctx: JobContext) -> ExecuteResultModel:
-    """The job kind's entry point (no digital-twin hook connected)."""
-    return run_execute(request, ctx)
+    """The job kind: with the simulator, the digital twin records at every capture start."""
+    if not (request.twin and ctx.settings.robot_adapter == "sim"):
+        return run_execute(request, ctx)
+    plan = load_motion_plan(request.motion_job_id, ctx)
+    source = load_plan_source(request.motion_job_id, ctx)
+    twin = DigitalTwin(source.part, source.cell, Camera(), _twin_options(plan))
+    robot = source.cell.robot
+    ids: list[str] = []
+    viewpoints: list[int] = []
+
+    def on_capture(event: ExecutionEvent, window: CaptureWindow) -> None:
+        if event.kind != "capture_started":
+            return
+        pose = robot.tcp(np.asarray(event.q_rad, dtype=np.float64))  # where the robot stands
+        cap = twin.capture(pose, window.viewpoint)
+        ids.append(_store_thermogram(cap, f"twin-{ctx.job_id}-vp{window.viewpoint}", ctx))
+        viewpoints.append(window.viewpoint)
+
+    result = run_execute(request, ctx, on_capture)
+    return result.model_copy(update={"twin_thermogram_ids": ids, "twin_viewpoints": viewpoints})
 
 
 KIND = JobKind(
