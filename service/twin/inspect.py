@@ -22,9 +22,10 @@ __all__ = ["DEFECT_WALL_FRACTION", "VirtualInspection", "inspect_virtually"]
 
 Progress = Callable[[str, float, str], None]
 
-# A face whose measured wall is below 75 % of the CAD's nominal wall is called a defect: the
-# thickness methods resolve the paper's walls to a few per cent, and a delamination at half the
-# wall or shallower reads as a wall of its depth.
+# A face is called a defect when the analysis' defect map (phase delay against the sound area)
+# says so in the view the face is taken from, or when its measured wall is below 75 % of the
+# CAD's nominal wall: the thickness methods resolve the paper's walls to a few per cent, and a
+# delamination at half the wall or shallower reads as a wall of its depth.
 DEFECT_WALL_FRACTION = 0.75
 
 
@@ -46,10 +47,16 @@ class VirtualInspection:
     seconds: dict[str, float]
 
 
-def _thickness_map(thermogram: Thermogram, options: AnalysisOptionsModel) -> np.ndarray:
-    """The analysis' per-pixel wall (h, w) m; the one call into the processing."""
+def _analysed(
+    thermogram: Thermogram, options: AnalysisOptionsModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """The analysis' per-pixel wall (h, w) m and defect map (h, w) bool; the one call into
+    the processing."""
     result = analyse(thermogram, options)
-    return np.asarray(result.thickness.thickness_m, dtype=np.float64)
+    return (
+        np.asarray(result.thickness.thickness_m, dtype=np.float64),
+        np.asarray(result.defects.defects, dtype=bool),
+    )
 
 
 def _best_pose_per_patch(twin: DigitalTwin, poses: Sequence[np.ndarray]) -> list[int]:
@@ -84,23 +91,29 @@ def inspect_virtually(
     # each 3-D patch is solved for the pose whose record of it the mapping will keep (highest
     # emissivity); the other poses record it with the 1-D model (they only verify there)
     best = _best_pose_per_patch(twin, poses)
-    views = []
+    views, defect_views = [], []
     for k, pose in enumerate(poses):
         report("inspect", k / max(1, len(poses)), f"pose {k + 1} of {len(poses)}")
         t = time.perf_counter()
         cap = twin.capture(pose, k, patches=[j for j, b in enumerate(best) if b == k])
         secs["capture"] += time.perf_counter() - t
         t = time.perf_counter()
-        values = _thickness_map(cap.thermogram, options)
+        values, defects = _analysed(cap.thermogram, options)
         secs["analysis"] += time.perf_counter() - t
         views.append(CameraView(cap.intrinsics, cap.world_from_camera, values, cap.emissivity))
+        defect_views.append(
+            CameraView(cap.intrinsics, cap.world_from_camera, defects.astype(float), cap.emissivity)
+        )
     t = time.perf_counter()
     mapped = map_to_mesh(twin.mesh, views)
+    # the defect call of the view each face is taken from (the same highest-emissivity rule)
+    mapped_defects = map_to_mesh(twin.mesh, defect_views)
     secs["mapping"] = time.perf_counter() - t
     report("inspect", 1.0, f"{int((mapped.face_view >= 0).sum())} faces measured")
     thickness = mapped.face_values
     nominal = np.asarray(part.face_thickness_m, dtype=np.float64)
-    called = np.isfinite(thickness) & (thickness < DEFECT_WALL_FRACTION * nominal)
+    thin = np.isfinite(thickness) & (thickness < DEFECT_WALL_FRACTION * nominal)
+    called = thin | (np.nan_to_num(mapped_defects.face_values) > 0.5)
     score = None
     if truth is not None:
         score = score_defect(

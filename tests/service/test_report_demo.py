@@ -62,6 +62,28 @@ def test_summary_holds_the_figures(quick_demo: Path) -> None:
 
 
 @pytest.mark.slow
+def test_the_quick_demo_executes_inspects_and_finds_the_hidden_defect(
+    quick_run: tuple[Path, DemoResult],
+) -> None:
+    out, result = quick_run
+    s = json.loads((out / "summary.json").read_text())
+    # the quick plan's few views still see most of the frame well
+    assert s["area_coverage"] > 0.5 and s["mean_emissivity"] > 0.78
+    # executed over RSI on the simulator process: every view, on its joints, few late answers
+    e = s["execution"]
+    assert e["completed"] and e["max_viewpoint_error_deg"] < 0.01
+    assert result.execution is not None and len(result.execution.poses) == s["viewpoints_visited"]
+    # the twin's records, analysed and mapped, give the Table 2 walls within 0.1 mm
+    for t in s["table2_locations"]:
+        assert t["computed_mm"] is not None and abs(t["error_mm"]) < 0.1, t
+    # and the hidden delamination is found where it is (within its diameter at the quick
+    # demo's 8 x 8 binning, ~5.6 mm pixels), at about its depth
+    assert s["defect_found"]
+    assert s["defect_position_error_mm"] < 2.0 * s["defect"]["radius_mm"]
+    assert abs(s["defect_depth_error"]) < 0.2
+
+
+@pytest.mark.slow
 def test_glbs_carry_emissivity_and_thickness_colours(quick_demo: Path) -> None:
     plan = json.loads((quick_demo / "inspection_plan.json").read_text())
     for name, quantity in (
