@@ -200,14 +200,22 @@ def patch_from_schema(spec: SimulationSpecModel) -> trimesh.Trimesh | None:
     return tube_patch(p.radius_m, p.length_m, p.element_size_m)
 
 
-def simulate_spec(spec: SimulationSpecModel, progress: Progress | None = None) -> Thermogram:
-    """Run :func:`simulate` on the API spec (each domain object built by its ``from_schema``)."""
+def simulate_spec(
+    spec: SimulationSpecModel,
+    progress: Progress | None = None,
+    *,
+    laminate: Laminate | None = None,
+    excitation: Excitation | None = None,
+    boundary: Boundary | None = None,
+) -> Thermogram:
+    """Run :func:`simulate` on the API spec (each domain object built by its ``from_schema``;
+    ``laminate``/``excitation``/``boundary`` replace the spec's, e.g. to vary one property)."""
     return simulate(
-        Laminate.from_schema(spec.laminate),
-        Excitation.from_schema(spec.excitation),
+        laminate or Laminate.from_schema(spec.laminate),
+        excitation or Excitation.from_schema(spec.excitation),
         Sampling.from_schema(spec.sampling),
         spec.model,
-        Boundary.from_schema(spec.boundary),
+        boundary or Boundary.from_schema(spec.boundary),
         fe1d_options=Fe1dOptions(radiation=spec.radiation),
         fe3d_options=Fe3dOptions(radiation=spec.radiation),
         patch=patch_from_schema(spec),

@@ -11,36 +11,13 @@ from typer.testing import CliRunner
 from api_schemas.kinds.femu import FemuResultModel
 from api_schemas.thermal import LaminateModel, SimulationSpecModel
 from service.cli import app
-from thermal.boundary import Boundary
-from thermal.excitation import Excitation
-from thermal.fe1d import Fe1dOptions
 from thermal.femu.material import with_diffusivity
 from thermal.femu.objective import CameraNoise, add_camera_noise
 from thermal.io import write_thermogram
 from thermal.laminate import Laminate
-from thermal.simulate import Sampling, simulate
-from thermal.thermogram import Thermogram
+from thermal.simulate import simulate_spec
 
 runner = CliRunner()
-
-
-def _simulated(spec: SimulationSpecModel, **replace: object) -> Thermogram:
-    """``spec`` simulated with some of its domain objects replaced (laminate, excitation,
-    boundary)."""
-    parts = {
-        "laminate": Laminate.from_schema(spec.laminate),
-        "excitation": Excitation.from_schema(spec.excitation),
-        "boundary": Boundary.from_schema(spec.boundary),
-    }
-    parts.update(replace)
-    return simulate(
-        parts["laminate"],  # type: ignore[arg-type]
-        parts["excitation"],  # type: ignore[arg-type]
-        Sampling.from_schema(spec.sampling),
-        spec.model,
-        parts["boundary"],  # type: ignore[arg-type]
-        fe1d_options=Fe1dOptions(radiation=spec.radiation),
-    )
 
 
 def _write(path: Path, spec: dict) -> Path:  # type: ignore[type-arg]
@@ -79,7 +56,7 @@ def test_design_writes_result_json_and_png(tmp_path: Path) -> None:
 def test_material_mode_reads_the_measured_file(tmp_path: Path) -> None:
     lam_spec = SimulationSpecModel(laminate=LaminateModel(preset="paper_cfrp", thickness_m=2.64e-3))
     truth = 4.2e-7
-    tg = _simulated(
+    tg = simulate_spec(
         lam_spec, laminate=with_diffusivity(Laminate.from_schema(lam_spec.laminate), truth)
     )
     write_thermogram(add_camera_noise(tg, CameraNoise(pixels=4, seed=1)), tmp_path / "m.npz")

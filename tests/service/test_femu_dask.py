@@ -28,17 +28,13 @@ from service.executor import dask_executor
 from service.jobs.context import JobContext
 from service.jobs.kinds.femu import run as run_job
 from service.settings import Settings
-from thermal.boundary import Boundary
-from thermal.excitation import Excitation
-from thermal.fe1d import Fe1dOptions
 from thermal.femu import ars_minimize
 from thermal.femu.material import with_diffusivity
 from thermal.femu.objective import CameraNoise, add_camera_noise
 from thermal.femu.problem import run_femu
 from thermal.io import write_thermogram
 from thermal.laminate import Laminate
-from thermal.simulate import Sampling, simulate
-from thermal.thermogram import Thermogram
+from thermal.simulate import simulate_spec
 
 pytest.importorskip("distributed")
 from distributed import Client
@@ -48,25 +44,6 @@ REPO = Path(__file__).resolve().parents[2]
 DASK = Path(sys.executable).parent / "dask"
 # Pickle this module's test function by value: the workers cannot import test modules.
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
-
-
-def _simulated(spec: SimulationSpecModel, **replace: object) -> Thermogram:
-    """``spec`` simulated with some of its domain objects replaced (laminate, excitation,
-    boundary)."""
-    parts = {
-        "laminate": Laminate.from_schema(spec.laminate),
-        "excitation": Excitation.from_schema(spec.excitation),
-        "boundary": Boundary.from_schema(spec.boundary),
-    }
-    parts.update(replace)
-    return simulate(
-        parts["laminate"],  # type: ignore[arg-type]
-        parts["excitation"],  # type: ignore[arg-type]
-        Sampling.from_schema(spec.sampling),
-        spec.model,
-        parts["boundary"],  # type: ignore[arg-type]
-        fe1d_options=Fe1dOptions(radiation=spec.radiation),
-    )
 
 
 def _free_port() -> int:
@@ -144,7 +121,7 @@ def cluster(tmp_path: Path) -> Iterator[Cluster]:
 
 def _material_spec(tmp_path: Path) -> tuple[FemuSpecModel, object]:
     sim = SimulationSpecModel(laminate=LaminateModel(preset="paper_cfrp", thickness_m=2.64e-3))
-    tg = _simulated(sim, laminate=with_diffusivity(Laminate.from_schema(sim.laminate), 4.2e-7))
+    tg = simulate_spec(sim, laminate=with_diffusivity(Laminate.from_schema(sim.laminate), 4.2e-7))
     measured = add_camera_noise(tg, CameraNoise(pixels=4, seed=2))
     write_thermogram(measured, tmp_path / "m.npz")
     spec = FemuSpecModel.model_validate(

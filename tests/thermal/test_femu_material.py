@@ -11,7 +11,6 @@ from api_schemas.thermal import LaminateModel, SimulationSpecModel
 from thermal.boundary import Boundary
 from thermal.errors import ThermalError
 from thermal.excitation import Excitation
-from thermal.fe1d import Fe1dOptions
 from thermal.femu.material import (
     MaterialObjective,
     fit_material,
@@ -21,32 +20,12 @@ from thermal.femu.material import (
 )
 from thermal.femu.objective import CameraNoise, add_camera_noise
 from thermal.laminate import Laminate, paper_cfrp
-from thermal.simulate import Sampling, simulate
-from thermal.thermogram import Thermogram
+from thermal.simulate import simulate_spec
 
 SPEC = SimulationSpecModel(laminate=LaminateModel(preset="paper_cfrp", thickness_m=2.64e-3))
 NAMES = ("diffusivity_m2s", "absorbed_fraction", "h_w_m2k")
 BOUNDS = np.array([[2e-7, 8e-7], [0.5, 1.0], [2.0, 30.0]])
 TRUTH = (3.9e-7, 0.82, 14.0)
-
-
-def _simulated(spec: SimulationSpecModel, **replace: object) -> Thermogram:
-    """``spec`` simulated with some of its domain objects replaced (laminate, excitation,
-    boundary)."""
-    parts = {
-        "laminate": Laminate.from_schema(spec.laminate),
-        "excitation": Excitation.from_schema(spec.excitation),
-        "boundary": Boundary.from_schema(spec.boundary),
-    }
-    parts.update(replace)
-    return simulate(
-        parts["laminate"],  # type: ignore[arg-type]
-        parts["excitation"],  # type: ignore[arg-type]
-        Sampling.from_schema(spec.sampling),
-        spec.model,
-        parts["boundary"],  # type: ignore[arg-type]
-        fe1d_options=Fe1dOptions(radiation=spec.radiation),
-    )
 
 
 def _measured() -> MaterialObjective:
@@ -56,7 +35,7 @@ def _measured() -> MaterialObjective:
     alpha, af, h = TRUTH
     base_exc = Excitation.from_schema(spec.excitation)
     base_bnd = Boundary.from_schema(spec.boundary)
-    tg = _simulated(
+    tg = simulate_spec(
         spec,
         laminate=with_diffusivity(Laminate.from_schema(spec.laminate), alpha),
         excitation=dataclasses.replace(base_exc, absorbed_fraction=af),
