@@ -15,6 +15,7 @@ import numpy as np
 
 from planning.cell import Cell
 from planning.coverage import CoverageResult
+from planning.motion import MotionPlan
 from service.report.figures_plan import emissivity_map_figure
 
 __all__ = ["cell_figure", "thermal_figure", "trajectory_figure"]
@@ -28,7 +29,7 @@ def cell_figure(
     return path
 
 
-def trajectory_figure(motion: Any, path: Path, dt_s: float = 0.012) -> Path:
+def trajectory_figure(motion: MotionPlan, path: Path, dt_s: float = 0.012) -> Path:
     """Joint angles (deg, the KUKA display unit) against time at the RSI cycle."""
     t, q, qd, _ = motion.sample(dt_s)
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(12, 6), sharex=True)

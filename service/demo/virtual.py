@@ -102,7 +102,7 @@ def simulate_tube_patch(
     )
 
 
-def _thickness_study(part: Any, seed: int) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+def _thickness_study(part: Part, seed: int) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     rows, curves = [], {}
     for k, (label, (real, computed)) in enumerate(TABLE2_MM.items()):
         faces = part.face_labels == part.label_names.index(label)

@@ -22,10 +22,12 @@ __all__ = ["DEFECT_WALL_FRACTION", "VirtualInspection", "inspect_virtually"]
 
 Progress = Callable[[str, float, str], None]
 
-# A face is called a defect when the analysis' defect map (phase delay against the sound area)
-# says so in the view the face is taken from, or when its measured wall is below 75 % of the
-# CAD's nominal wall: the thickness methods resolve the paper's walls to a few per cent, and a
-# delamination at half the wall or shallower reads as a wall of its depth.
+# A face is called a defect when its measured wall is below 75 % of the CAD's nominal wall: the
+# thickness methods resolve the paper's walls to a few per cent, and a delamination at half the
+# wall or shallower reads as a wall of its depth. The analysis' own defect map (phase delay
+# against the sound area, smoothed over a few pixels) is mapped too and reported beside it:
+# on the demo frame it widened the call around the delamination (+114 % radius, position off
+# by 16 mm, depth +156 %) where the wall rule gives 0.9 mm, -4 % and -0.2 %.
 DEFECT_WALL_FRACTION = 0.75
 
 
@@ -34,13 +36,15 @@ class VirtualInspection:
     """What the virtual inspection measured and how it compares with the truth.
 
     face_thickness_m (F,) mapped wall (NaN unmeasured); face_defect (F,) bool called defects;
-    mesh_map the merge details (chosen view, its emissivity, overlaps); table2 the five
-    locations; defect the score against the true defect (None without one).
+    face_defect_map (F,) bool the analysis' defect map on the mesh; mesh_map the merge details
+    (chosen view, its emissivity, overlaps); table2 the five locations; defect the score
+    against the true defect (None without one).
     """
 
     mesh_map: MeshMap
     face_thickness_m: np.ndarray
     face_defect: np.ndarray
+    face_defect_map: np.ndarray
     table2: tuple[Table2Row, ...]
     defect: DefectScore | None
     captures: int
@@ -112,8 +116,8 @@ def inspect_virtually(
     report("inspect", 1.0, f"{int((mapped.face_view >= 0).sum())} faces measured")
     thickness = mapped.face_values
     nominal = np.asarray(part.face_thickness_m, dtype=np.float64)
-    thin = np.isfinite(thickness) & (thickness < DEFECT_WALL_FRACTION * nominal)
-    called = thin | (np.nan_to_num(mapped_defects.face_values) > 0.5)
+    called = np.isfinite(thickness) & (thickness < DEFECT_WALL_FRACTION * nominal)
+    flagged = np.nan_to_num(mapped_defects.face_values) > 0.5
     score = None
     if truth is not None:
         score = score_defect(
@@ -123,6 +127,7 @@ def inspect_virtually(
         mesh_map=mapped,
         face_thickness_m=thickness,
         face_defect=called,
+        face_defect_map=flagged,
         table2=table2_rows(part, thickness),
         defect=score,
         captures=len(views),
