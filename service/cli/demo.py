@@ -51,6 +51,15 @@ def _summary(console: Console, result: object) -> None:
             f"{real}/{r['paper_computed_mm']:.2f}",
         )
     console.print(w)
+    seq = result.sequence
+    if seq is not None and seq.femu.design is not None:
+        c = seq.femu.design.chosen
+        console.print(
+            f"FEMU design ({seq.femu.fe_calls} FE runs): {c['power_w']:.0f} W, "
+            f"{c['pulse_s']:.1f} s pulse, {c['frame_rate_hz']:.1f} Hz, {c['cooling_s']:.1f} s "
+            f"cooling -> {seq.time_per_view_s:.1f} s per view (paper 26 s), worst wall error "
+            f"{seq.femu.design.max_thickness_error_m * 1e3:.3f} mm in the 1-D design model"
+        )
     vi = result.inspection
     if vi is not None:
         d = vi.defect
@@ -89,6 +98,12 @@ def register(app: typer.Typer) -> None:
         quick: bool = typer.Option(
             False, "--quick", help="Fast planning settings (seconds; for tests), lower coverage."
         ),
+        femu: bool = typer.Option(
+            False,
+            "--femu",
+            help="Choose the sequence with FEMU first (experimental: its design model does not "
+            "yet light the wall as the twin's lamp does).",
+        ),
     ) -> None:
         """Plan, simulate and evaluate the inspection of the demo frame on embedded defaults."""
         from service.demo import run_demo
@@ -108,5 +123,5 @@ def register(app: typer.Typer) -> None:
             def progress(stage: str, fraction: float, message: str) -> None:
                 bar.update(task, completed=fraction, description=stage[:28], message=message[:60])
 
-            result = run_demo(out, progress=progress, seed=seed, quick=quick)
+            result = run_demo(out, progress=progress, seed=seed, quick=quick, design=femu)
         _summary(console, result)

@@ -31,6 +31,7 @@ from planning.camera import Camera
 from planning.export.trajectory import trajectory_csv
 from planning.parts import Delamination, Part, bicycle_frame, defect_faces, thermal_thickness_m
 from planning.pipeline import InspectionPlan, plan_inspection
+from service.demo.design import PAPER_TIME_PER_VIEW_S, DesignedSequence, design_sequence
 from service.demo.execution import Executed, execute_on_simulator
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
 from service.demo.report import write_report_folder
@@ -70,6 +71,7 @@ class DemoResult:
     files: tuple[Path, ...]
     inspection: VirtualInspection | None = None
     execution: Executed | None = None
+    sequence: DesignedSequence | None = None
 
 
 def simulate_tube_patch(
@@ -142,15 +144,20 @@ def quick_plan_options() -> InspectionOptionsModel:
     return InspectionOptionsModel(coverage=cov, motion=mot)
 
 
-def twin_options(quick: bool) -> TwinOptionsModel:
-    """The twin's sequence: the paper's (40 Hz, 40 cold frames, 5 s pulse, 20 s cooling) at
-    4 x 4 binning; ``quick``: 10 Hz, 10 cold frames, 8 x 8 binning (tests)."""
+def twin_options(quick: bool, sequence: DesignedSequence | None = None) -> TwinOptionsModel:
+    """The twin's sequence: the FEMU-designed one, else the paper's (40 Hz, 40 cold frames,
+    5 s pulse, 20 s cooling); 4 x 4 binning, 8 x 8 with ``quick`` (tests)."""
+    binning = 8 if quick else 4
+    if sequence is not None:
+        return TwinOptionsModel(
+            excitation=sequence.excitation, sampling=sequence.sampling, pixel_binning=binning
+        )
     if quick:
         return TwinOptionsModel(
             sampling=SamplingModel(frame_rate_hz=10.0, duration_s=25.0, cold_frames=10),
-            pixel_binning=8,
+            pixel_binning=binning,
         )
-    return TwinOptionsModel()
+    return TwinOptionsModel(pixel_binning=binning)
 
 
 def _inspect(
@@ -159,11 +166,12 @@ def _inspect(
     poses: list[np.ndarray],
     quick: bool,
     report: Progress,
+    sequence: DesignedSequence | None = None,
 ) -> tuple[VirtualInspection, Delamination]:
     """The digital twin records every pose (3-D FE at the Table 2 patches), the records are
     analysed and mapped, and the result is scored against the hidden defect."""
     defect = demo_defect(part)
-    options = twin_options(quick)
+    options = twin_options(quick, sequence)
     twin = DigitalTwin(
         part,
         plan.cell,
@@ -224,18 +232,38 @@ def run_demo(
     seed: int = 0,
     quick: bool = False,
     execute: bool = True,
+    design: bool = False,
 ) -> DemoResult:
     """Plan, execute (RSI simulator) and evaluate the virtual inspection of the demo frame;
     write results to ``out_dir`` (with ``quick``, the planning settings of
-    ``quick_plan_options`` and a coarse twin)."""
+    ``quick_plan_options`` and a coarse twin).
+
+    ``design`` first chooses the sequence with FEMU (``service.demo.design``) and records
+    with it. Off by default: FEMU's design model lights the wall with the thermal Gaussian
+    footprint, not the lamp at each pose the twin uses, and on 2026-12-16 its quick design
+    (100 W, 20 s pulse, 5 Hz, 5 s cooling) gave the twin's Table 2 walls -7 to -50 %.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     report = progress or (lambda stage, fraction, message: None)
     report("part", 0.0, "building the procedural CFRP bicycle frame")
     part = bicycle_frame(seed=seed)
+    sequence = None
+    options = quick_plan_options() if quick else InspectionOptionsModel()
+    if design:
+        report("femu", 0.01, "FEMU: the shortest sequence resolving every Table 2 wall")
+        walls = {
+            row: float(
+                np.median(part.face_thickness_m[part.face_labels == part.label_names.index(row)])
+            )
+            for row in TABLE2_MM
+        }
+        sequence = design_sequence(walls, budget=18 if quick else 30, seed=seed)
+        motion = options.motion.model_copy(update={"dwell": sequence.dwell})
+        options = options.model_copy(update={"motion": motion})
     plan = plan_inspection(
         part,
-        options=quick_plan_options() if quick else None,
-        progress=lambda s, f, m: report(s, 0.02 + 0.4 * f, m),
+        options=options,
+        progress=lambda s, f, m: report(s, 0.08 + 0.34 * f, m),
     )
     executed = None
     poses = [plan.coverage.viewpoints[k].pose for k in plan.motion.order]
@@ -244,7 +272,7 @@ def run_demo(
         # dwells at 2 %: the robot still stops and triggers at every viewpoint, in seconds
         executed = execute_on_simulator(plan, out_dir, dwell_scale=0.02)
         poses = list(executed.poses)
-    vi, defect = _inspect(part, plan, poses, quick, report)
+    vi, defect = _inspect(part, plan, poses, quick, report, sequence)
     report("thermal", 0.91, "the 1-D check of the Table 2 walls (both methods)")
     rows, curves = _thickness_study(part, seed)
     mapped = {r.location.tube: r.computed_mm for r in vi.table2}
@@ -273,6 +301,19 @@ def run_demo(
         "thermal": files[2].read_bytes(),
     }
     extra_summary = _inspection_summary(vi, defect)
+    convergence = None
+    if sequence is not None:
+        f = sequence.femu
+        assert f.design is not None
+        extra_summary["femu"] = {
+            "optimum": f.optimum,
+            "time_per_view_s": sequence.time_per_view_s,
+            "paper_time_per_view_s": PAPER_TIME_PER_VIEW_S,
+            "max_thickness_error_mm": f.design.max_thickness_error_m * 1e3,
+            "within_tolerance": f.design.within_tolerance,
+            "fe_calls": f.fe_calls,
+        }
+        convergence = [(r.index + 1, r.objective) for r in f.history]
     if executed is not None:
         extra_summary["execution"] = executed.summary
     files += write_report_folder(
@@ -283,8 +324,9 @@ def run_demo(
         __doc__ or "",
         quick=quick,
         defect_faces=vi.face_defect,
+        convergence=convergence,
         extra_summary=extra_summary,
         face_thickness_m=vi.face_thickness_m,
     )
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
-    return DemoResult(plan, tuple(rows), tuple(files), vi, executed)
+    return DemoResult(plan, tuple(rows), tuple(files), vi, executed, sequence)
