@@ -209,7 +209,7 @@ def _free_port() -> int:
 
 def _design_objective(model: str, target: float) -> DesignObjective:
     spec = SimulationSpecModel(laminate=LaminateModel(preset="paper_cfrp"), model=model)  # type: ignore[arg-type]
-    return DesignObjective(spec, DESIGN_NAMES, (target,), time_weight=1.0)
+    return DesignObjective(spec, DESIGN_NAMES, (target,), time_weight=3.0)  # the SPEC default
 
 
 def _section_dask() -> str:
@@ -310,7 +310,7 @@ def _section_design() -> str:
     lines = [
         "### Designed time per view against the paper's 26 s protocol (tolerance 0.1 mm)",
         "",
-        "Design: power 100-500 W, pulse 2-20 s, frame rate 5-50 Hz, cooling 3-30 s; budget 80 FE runs; "
+        "Design: power 100-500 W, pulse 2-20 s, frame rate 5-50 Hz, cooling 3-30 s; budget 80 FE runs; time weight 3; "
         "quadrupole forward model, blind-frequency pipeline (the paper's), 50 mK noise on 16 px.",
         "",
         "| wall mm | chosen (W, s, Hz, s cooling) | time/view s | ratio to 26 s | error mm | within 0.1 mm | paper protocol error mm | FE runs | wall s |",

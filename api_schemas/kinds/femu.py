@@ -84,9 +84,12 @@ class FemuSpecModel(SimulationSpecModel):
     )
     min_snr: float = Field(default=40.0, ge=0, description="Design: minimum peak rise / NETD.")
     time_weight: float = Field(
-        default=1.0,
+        default=3.0,
         ge=0,
-        description="Design: weight of the time-per-view term (0: thickness error only).",
+        description="Design: weight of the time-per-view term (0: thickness error only). The "
+        "term is time_weight * tolerance_m * time / 26 s; 3 lets the search trade a 26 s record "
+        "for a short one at the price of up to 3 tolerances of error (bench_femu: about half "
+        "the time per view of weight 1 on thin walls); the chosen design stays within tolerance.",
     )
 
     @model_validator(mode="after")
