@@ -12,6 +12,18 @@ from service.store import FINAL_STATES, JobRecord
 __all__ = ["completed_event_payload", "job_etag", "job_model"]
 
 
+def _progress(rec: JobRecord) -> JobProgress:
+    """The stored progress; a finished job (any final state) shows 1.0. A failed or cancelled
+    one says in its message how far it had got."""
+    p = JobProgress(**rec.progress)
+    if rec.state not in FINAL_STATES:
+        return p
+    message = p.message
+    if rec.state != "succeeded":
+        message = f"{rec.state} at {p.fraction:.0%}" + (f": {p.message}" if p.message else "")
+    return p.model_copy(update={"fraction": 1.0, "message": message[:1000]})
+
+
 def job_model(rec: JobRecord) -> Job:
     return Job.model_validate(
         dict(
@@ -19,7 +31,7 @@ def job_model(rec: JobRecord) -> Job:
             kind=rec.kind,
             state=JobState(rec.state),
             done=rec.state in FINAL_STATES,
-            progress=JobProgress(**rec.progress),
+            progress=_progress(rec),
             request=rec.request,
             # results stored before results carried their kind validate all the same
             result={"kind": rec.kind, **rec.result} if rec.result is not None else None,

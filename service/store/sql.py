@@ -254,8 +254,9 @@ class SqlJobStore(SqlBase):
         if state not in FINAL_STATES:
             raise ValueError(f"state must be one of {sorted(FINAL_STATES)}, got {state!r}")
         now = time.time()
-        # A succeeded job shows 1.0 whatever its last report was; a failed or cancelled one
-        # keeps the fraction it reached (how far it got is what a reader wants to know).
+        # A succeeded job is stored at 1.0 whatever its last report was; a failed or cancelled
+        # one keeps the fraction it reached, which the job resource puts into its message
+        # while showing 1.0 (service.views._progress).
         done = (
             json.dumps({"stage": "done", "fraction": 1.0, "message": "succeeded"})
             if state == "succeeded"

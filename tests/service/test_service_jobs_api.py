@@ -222,3 +222,20 @@ def test_a_worker_that_lost_its_lease_cannot_complete(
     finals = [e for e in store.job_events(jid) if e[0] != "claimed"]
     assert finals == [("succeeded", 2, "successor")]
     assert not (settings.data_dir / "artifacts" / jid / "1").exists()
+
+
+def test_every_finished_job_shows_1_and_a_failed_one_says_how_far_it_got(
+    client: Any, run_jobs: Any
+) -> None:
+    jid = _submit(client, {"kind": "diagnostic", "options": {"fail": True, "steps": 2}}).json()[
+        "id"
+    ]
+    run_jobs()
+    failed = client.get(f"/v1/jobs/{jid}").json()
+    assert failed["state"] == "failed" and failed["progress"]["fraction"] == 1.0
+    assert failed["progress"]["message"].startswith("failed at ")  # the last stored report
+    queued = _submit(client, {"kind": "diagnostic"}).json()["id"]
+    assert client.post(f"/v1/jobs/{queued}:cancel").status_code == 200
+    cancelled = client.get(f"/v1/jobs/{queued}").json()
+    assert cancelled["state"] == "cancelled" and cancelled["progress"]["fraction"] == 1.0
+    assert cancelled["progress"]["message"].startswith("cancelled at 0%")
