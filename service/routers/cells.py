@@ -6,14 +6,15 @@ import time
 import uuid
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Path, Query, Request, Response
+from fastapi import APIRouter, Depends, Path, Request, Response
 
 from api_schemas.jobs import JOB_ID_PATTERN
 from api_schemas.resources import CellCreate, CellModel, CellPage
 from service.auth import require
 from service.routers.common import (
-    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
+    PageSize,
+    PageToken,
     not_found,
     problems,
     resource_page,
@@ -60,15 +61,8 @@ def create_cell(
 )
 def list_cells(
     request: Request,
-    page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-    page_token: Annotated[
-        str | None,
-        Query(
-            max_length=18,
-            pattern=PAGE_TOKEN_PATTERN,
-            description="next_page_token of the previous page.",
-        ),
-    ] = None,
+    page_size: PageSize = 50,
+    page_token: PageToken = None,
     _p: Any = Depends(require("read")),
 ) -> CellPage:
     bodies, token = resource_page(request, "cell", page_size, page_token)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import Header, Request
+from fastapi import Header, Query, Request
 from starlette.convertors import Convertor, register_url_convertor
 
 from service.problems import ApiError
@@ -12,6 +12,8 @@ from service.problems import ApiError
 __all__ = [
     "PAGE_TOKEN_PATTERN",
     "IdempotencyKey",
+    "PageSize",
+    "PageToken",
     "decode_page_token",
     "encode_page_token",
     "etag_matches",
@@ -75,6 +77,17 @@ def etag_matches(if_none_match: str | None, etag: str) -> bool:
 # pattern admits is a valid position (one from other filters simply continues there under
 # the filters given), and the schema can say exactly what the server accepts.
 PAGE_TOKEN_PATTERN = r"^([1-9][0-9]{0,17})?$"
+
+# The paging parameters of every listing (jobs, parts, cells, thermograms), declared once.
+PageSize = Annotated[int, Query(ge=1, le=1000)]
+PageToken = Annotated[
+    str | None,
+    Query(
+        max_length=18,
+        pattern=PAGE_TOKEN_PATTERN,
+        description="next_page_token of the previous page.",
+    ),
+]
 
 
 def encode_page_token(seq: int, filters: dict[str, Any] | None = None) -> str:

@@ -18,8 +18,9 @@ from service.jobs.registry import job_kinds, job_request_union
 from service.netguard import WebhookTargetError, check_target, parse_networks
 from service.problems import ApiError
 from service.routers.common import (
-    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
+    PageSize,
+    PageToken,
     decode_page_token,
     encode_page_token,
     etag_matches,
@@ -191,15 +192,8 @@ def build_router() -> APIRouter:
     )
     def list_jobs(
         request: Request,
-        page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-        page_token: Annotated[
-            str | None,
-            Query(
-                max_length=18,
-                pattern=PAGE_TOKEN_PATTERN,
-                description="next_page_token of the previous page.",
-            ),
-        ] = None,
+        page_size: PageSize = 50,
+        page_token: PageToken = None,
         state_: Annotated[JobState | None, Query(alias="state")] = None,
         kind: Annotated[str | None, Query(pattern=f"^({kind_names})$")] = None,
         _p: Any = Depends(require("read")),

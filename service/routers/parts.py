@@ -15,7 +15,6 @@ from fastapi import (
     Form,
     Header,
     Path,
-    Query,
     Request,
     Response,
     UploadFile,
@@ -29,8 +28,9 @@ from service.auth import require
 from service.partcheck import geometry_fields, part_limits
 from service.problems import ApiError
 from service.routers.common import (
-    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
+    PageSize,
+    PageToken,
     etag_matches,
     not_found,
     problems,
@@ -187,15 +187,8 @@ def _store_for_background_check(st: Any, data: bytes, body: dict[str, Any]) -> R
 )
 def list_parts(
     request: Request,
-    page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-    page_token: Annotated[
-        str | None,
-        Query(
-            max_length=18,
-            pattern=PAGE_TOKEN_PATTERN,
-            description="next_page_token of the previous page.",
-        ),
-    ] = None,
+    page_size: PageSize = 50,
+    page_token: PageToken = None,
     _p: Any = Depends(require("read")),
 ) -> PartPage:
     bodies, token = resource_page(request, "part", page_size, page_token)

@@ -8,14 +8,15 @@ import time
 from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Depends, File, Form, Path, Query, Request, Response, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Path, Request, Response, UploadFile
 
 from api_schemas.resources import ThermogramModel, ThermogramPage
 from service.auth import require
 from service.problems import ApiError
 from service.routers.common import (
-    PAGE_TOKEN_PATTERN,
     IdempotencyKey,
+    PageSize,
+    PageToken,
     not_found,
     problems,
     resource_page,
@@ -154,15 +155,8 @@ def upload_thermogram(
 )
 def list_thermograms(
     request: Request,
-    page_size: Annotated[int, Query(ge=1, le=1000)] = 50,
-    page_token: Annotated[
-        str | None,
-        Query(
-            max_length=18,
-            pattern=PAGE_TOKEN_PATTERN,
-            description="next_page_token of the previous page.",
-        ),
-    ] = None,
+    page_size: PageSize = 50,
+    page_token: PageToken = None,
     _p: Any = Depends(require("read")),
 ) -> ThermogramPage:
     bodies, token = resource_page(request, "thermogram", page_size, page_token)
