@@ -18,11 +18,8 @@ the controller cycle: queue heavy work (thermogram synthesis) rather than doing 
 from __future__ import annotations
 
 import json
-import tempfile
-import time
 from collections.abc import Callable
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
@@ -35,12 +32,12 @@ from planning.robot import Robot, load_robot
 from service.errors import JobCancelled, JobInputError, RobotAdapterError
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_plan_source
+from service.jobs.outputs import store_thermogram
 from service.jobs.registry import JobKind
 from service.robot.adapters import make_adapter
 from service.robot.execution import CaptureWindow, ExecutionEvent, ExecutionReport, ExecutionStopped
 from service.robot.plan_io import plan_trajectory
-from service.twin import DigitalTwin, TwinCapture
-from thermal.io import write_thermogram
+from service.twin import DigitalTwin
 
 __all__ = ["KIND", "CaptureHook", "load_motion_plan", "run", "run_execute"]
 
@@ -160,29 +157,6 @@ def _twin_options(plan: MotionPlanModel) -> TwinOptionsModel:
     )
 
 
-def _store_thermogram(capture: TwinCapture, name: str, ctx: JobContext) -> str:
-    with tempfile.TemporaryDirectory() as tmp:
-        data = write_thermogram(capture.thermogram, Path(tmp) / "twin.npz").read_bytes()
-    digest = ctx.blobs.put("thermogram", data, "npz")
-    n, h, w = capture.thermogram.frames.shape
-    ctx.store.put_resource(
-        "thermogram",
-        digest,
-        {
-            "id": digest,
-            "name": name,
-            "file_type": "npz",
-            "size_bytes": len(data),
-            "n_frames": int(n),
-            "height": int(h),
-            "width": int(w),
-            "frame_rate_hz": float(capture.thermogram.frame_rate_hz),
-            "created_at": time.time(),
-        },
-    )
-    return digest
-
-
 def run(request: ExecuteJobRequest, ctx: JobContext) -> ExecuteResultModel:
     """The job kind: with the simulator, the digital twin records at every capture start."""
     if not (request.twin and ctx.settings.robot_adapter == "sim"):
@@ -199,7 +173,7 @@ def run(request: ExecuteJobRequest, ctx: JobContext) -> ExecuteResultModel:
             return
         pose = robot.tcp(np.asarray(event.q_rad, dtype=np.float64))  # where the robot stands
         cap = twin.capture(pose, window.viewpoint)
-        ids.append(_store_thermogram(cap, f"twin-{ctx.job_id}-vp{window.viewpoint}", ctx))
+        ids.append(store_thermogram(cap.thermogram, f"twin-{ctx.job_id}-vp{window.viewpoint}", ctx))
         viewpoints.append(window.viewpoint)
 
     result = run_execute(request, ctx, on_capture)
