@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Annotated
+
+from pydantic import Field, model_validator
 
 from api_schemas.common import Frozen, Pose
 
@@ -18,6 +20,10 @@ __all__ = [
 ]
 
 Vec3 = tuple[float, float, float]
+_Finite = Annotated[float, Field(allow_inf_nan=False)]
+FiniteVec3 = tuple[_Finite, _Finite, _Finite]
+_Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+PositiveVec3 = tuple[_Positive, _Positive, _Positive]
 
 
 class JointLimitsModel(Frozen):
@@ -93,39 +99,71 @@ class BoxModel(Frozen):
     """An axis-aligned box in the world (robot base) frame."""
 
     name: str = Field(min_length=1, max_length=100)
-    centre_m: Vec3 = Field(description="Box centre (x, y, z), m, world frame.")
-    size_m: Vec3 = Field(description="Full box size (x, y, z), m; each > 0.")
+    centre_m: FiniteVec3 = Field(description="Box centre (x, y, z), m, world frame.")
+    size_m: PositiveVec3 = Field(description="Full box size (x, y, z), m; each > 0.")
 
 
 class CellSpecModel(Frozen):
-    """Layout of the inspection cell; every length in m, world = robot base frame (z up)."""
+    """Layout of the inspection cell; every length in m, world = robot base frame (z up).
 
-    floor_z_m: float = Field(default=0.0, ge=-1.0, le=1.0, description="Floor height, m.")
+    The planner uses this model as it is (``planning.cell``). Defaults are sized for the demo
+    bicycle frame (~0.86 m long, 0.59 m tall): the frame stands upright in the world x-z plane
+    on a post clamping the bottom bracket, its bottom bracket 1.1 m in front of the A1 axis and
+    0.6 m above the floor, head tube towards the robot (``part_yaw_rad = pi``). That puts the
+    frame centre near shoulder height and within 0.65-1.5 m of A1, so a camera 0.3-0.5 m off
+    the tubes reaches both sides of the frame plane (A1 about +-30 deg) and the top; the low
+    rear end is the far end. A sampling study (camera on the surface normal at 0.3/0.4/0.5 m,
+    +-20 deg tilt, 6 rolls) found a valid IK branch for ~79 % of surface samples here (96 % of
+    side-facing, 88 % of up-facing points; surfaces facing away from the robot or down are left
+    to oblique views); placements at x 0.9-1.1 m, z 0.45-0.6 m ranged 64-79 %.
+    """
+
+    floor_z_m: float = Field(
+        default=0.0,
+        ge=-1.0,
+        le=1.0,
+        description="Floor top surface height, m (the robot stands on it).",
+    )
+    # Low table: top at 0.30 m, small enough not to hide the frame's underside.
     table: BoxModel = Field(
         default=BoxModel(name="table", centre_m=(1.1, 0.0, 0.15), size_m=(0.6, 0.6, 0.3)),
         description="Table under the part.",
     )
+    # 50 mm square post from the table top to the support point at z = 0.575 m; the frame's
+    # bottom-bracket shell (radius 25 mm) rests on it, centre at 0.6 m.
     fixture: BoxModel = Field(
         default=BoxModel(name="fixture", centre_m=(1.1, 0.0, 0.4375), size_m=(0.05, 0.05, 0.275)),
         description="Fixture post; the part rests on its top face.",
     )
-    keep_out: list[BoxModel] = Field(
-        default_factory=lambda: [
+    # The KR C4 cabinet behind-left of the robot and the fence behind it: the arm must never
+    # swing through either (they also keep plans away from the operator side).
+    keep_out: tuple[BoxModel, ...] = Field(
+        default=(
             BoxModel(
                 name="controller_cabinet", centre_m=(-0.95, -0.9, 0.9), size_m=(0.6, 0.8, 1.8)
             ),
             BoxModel(name="rear_fence", centre_m=(-1.6, 0.0, 1.0), size_m=(0.05, 4.0, 2.0)),
-        ],
+        ),
         description="Boxes the robot must keep out of (cabinet, fence, ...).",
     )
+    # 10 mm covers the tool model's tolerance and the tracking error at planning speeds
+    # without closing narrow passages.
     clearance_m: float = Field(
         default=0.01, ge=0.0, le=0.2, description="Minimum robot-to-anything distance, m."
     )
     part_yaw_rad: float = Field(
         default=3.141592653589793,
+        allow_inf_nan=False,
         description="Rotation of the part about world z for the default placement, rad.",
     )
     part_pose: Pose | None = Field(
         default=None,
         description="world_from_part; when absent the part rests on the fixture (default placement).",
     )
+
+    @model_validator(mode="after")
+    def _unique_box_names(self) -> CellSpecModel:
+        names = [b.name for b in (self.table, self.fixture, *self.keep_out)]
+        if len(set(names)) != len(names):
+            raise ValueError(f"box names (table, fixture, keep_out) must be unique, got {names}")
+        return self

@@ -1,4 +1,4 @@
-"""The inspection cell: layout (CellSpec), part placement and the python-fcl collision world.
+"""The inspection cell: layout (``api_schemas.robot.CellSpecModel``), part placement and the python-fcl collision world.
 
 ``build_cell(robot, part)`` places the part on its fixture (``default_part_pose``) and returns
 a ``Cell`` with ``is_valid`` / ``is_valid_many`` (clearance-aware, joint limits included),
@@ -12,16 +12,17 @@ or process its own (Cells pickle). Errors raise ``planning.errors.CellError``.
 
 from planning.cell.cell import Cell, build_cell
 from planning.cell.distance_field import PartDistanceField
-from planning.cell.spec import Box, CellSpec, default_part_pose
+from planning.cell.spec import box_bounds, cell_boxes, default_part_pose, support_point_m
 from planning.cell.world import EXCLUDED_LINK_PAIRS, SELF_COLLISION_LINK_PAIRS
 
 __all__ = [
     "EXCLUDED_LINK_PAIRS",
     "SELF_COLLISION_LINK_PAIRS",
-    "Box",
     "Cell",
-    "CellSpec",
     "PartDistanceField",
+    "box_bounds",
     "build_cell",
+    "cell_boxes",
     "default_part_pose",
+    "support_point_m",
 ]

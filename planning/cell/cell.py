@@ -18,9 +18,10 @@ import fcl
 import numpy as np
 import trimesh
 
+from api_schemas.robot import CellSpecModel
 from planning.cell.geometry import Primitive
 from planning.cell.kernels import broad_phase, broad_phase_many
-from planning.cell.spec import CellSpec, default_part_pose
+from planning.cell.spec import default_part_pose
 from planning.cell.world import PartGeometry, World
 from planning.errors import CellError
 from planning.robot import Robot
@@ -56,7 +57,7 @@ class Cell:
         robot: Robot,
         part: Any,
         part_pose: np.ndarray,
-        spec: CellSpec,
+        spec: CellSpecModel,
         *,
         _world: World | None = None,
         _part_geom: PartGeometry | None = None,
@@ -346,11 +347,11 @@ def _penetration(a: Any, b: Any) -> float:
 
 
 def build_cell(
-    robot: Robot, part: Any, part_pose: np.ndarray | None = None, spec: CellSpec | None = None
+    robot: Robot, part: Any, part_pose: np.ndarray | None = None, spec: CellSpecModel | None = None
 ) -> Cell:
     """Assemble the cell: ``part`` (planning.parts.Part) at ``part_pose`` (4, 4) world_from_part,
     ``None`` -> :func:`default_part_pose`. Raises CellError when the part intersects the robot
     base or a box other than its fixture."""
-    spec = spec if spec is not None else CellSpec()
+    spec = spec if spec is not None else CellSpecModel()
     pose = default_part_pose(part, spec) if part_pose is None else part_pose
     return Cell(robot, part, pose, spec)

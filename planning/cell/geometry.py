@@ -24,7 +24,7 @@ import trimesh
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
-from planning.cell.spec import Box
+from api_schemas.robot import BoxModel
 from planning.errors import CellError
 from planning.robot import Robot
 
@@ -231,7 +231,7 @@ def robot_primitives(robot: Robot, clearance_m: float) -> list[Primitive]:
     return prims
 
 
-def box_object(box: Box) -> Any:
+def box_object(box: BoxModel) -> Any:
     """fcl.CollisionObject of an axis-aligned world box."""
     return fcl.CollisionObject(
         fcl.Box(*box.size_m), fcl.Transform(np.eye(3), np.array(box.centre_m, dtype=np.float64))

@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from api_schemas.robot import BoxModel, CellSpecModel
 from planning.cell.distance_field import PartDistanceField
 from planning.cell.geometry import Primitive, box_object, mesh_bvh, robot_primitives
-from planning.cell.spec import Box, CellSpec
+from planning.cell.spec import box_bounds, cell_boxes
 from planning.robot import Robot
 
 __all__ = ["EXCLUDED_LINK_PAIRS", "SELF_COLLISION_LINK_PAIRS", "PartGeometry", "World"]
@@ -52,7 +53,7 @@ _FLOOR_THICKNESS = 0.1
 class World:
     """Robot primitives (inflated by the clearance) and the static boxes of a spec."""
 
-    def __init__(self, robot: Robot, spec: CellSpec) -> None:
+    def __init__(self, robot: Robot, spec: CellSpecModel) -> None:
         self.prims: list[Primitive] = robot_primitives(robot, spec.clearance_m)
         P = self.prims
         self.link = np.array([p.link for p in P])
@@ -72,16 +73,17 @@ class World:
         self.sph_start = np.searchsorted(self.sph_prim, np.arange(len(P)))
         self.sph_offsets = np.append(self.sph_start, len(self.sph_prim)).astype(np.int64)
         self.floor_z = spec.floor_z_m
-        floor = Box(
-            "floor",
-            (0.0, 0.0, spec.floor_z_m - _FLOOR_THICKNESS / 2),
-            (_FLOOR_SIZE, _FLOOR_SIZE, _FLOOR_THICKNESS),
+        floor = BoxModel(
+            name="floor",
+            centre_m=(0.0, 0.0, spec.floor_z_m - _FLOOR_THICKNESS / 2),
+            size_m=(_FLOOR_SIZE, _FLOOR_SIZE, _FLOOR_THICKNESS),
         )
         self.floor_obj = box_object(floor)
-        self.boxes = spec.boxes
+        self.boxes = cell_boxes(spec)
         self.box_objs = [box_object(b) for b in self.boxes]
-        self.box_lo = np.array([b.lower for b in self.boxes]).reshape(-1, 3)
-        self.box_hi = np.array([b.upper for b in self.boxes]).reshape(-1, 3)
+        bounds = [box_bounds(b) for b in self.boxes]
+        self.box_lo = np.array([lo for lo, _ in bounds]).reshape(-1, 3)
+        self.box_hi = np.array([hi for _, hi in bounds]).reshape(-1, 3)
         pairs = set(SELF_COLLISION_LINK_PAIRS)
         idx = [
             (i, j)

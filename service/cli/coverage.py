@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from api_schemas.coverage import CoverageOptionsModel
 from api_schemas.robot import CellSpecModel
 from planning.camera import camera_from_schema
-from planning.cell import CellSpec, build_cell
+from planning.cell import build_cell
 from planning.coverage import plan_coverage
 from planning.errors import PlanningError
 from planning.placement import place_part
@@ -118,7 +118,7 @@ def register(app: typer.Typer) -> None:
         the_part = load_part_arg(part, units)
         cam = camera_from_schema(model.camera)
         try:
-            the_cell = build_cell(load_robot("kr16_2"), the_part, spec=CellSpec.from_schema(layout))
+            the_cell = build_cell(load_robot("kr16_2"), the_part, spec=layout)
             if placement:
                 best = place_part(the_part, the_cell, cam).best
                 the_cell = the_cell.with_part_pose(best.part_pose)

@@ -11,34 +11,10 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import typer
 
 __all__ = ["register"]
-
-_DEMOS = ("bicycle-frame", "plate", "tube")
-
-
-def _layout(path: Path | None) -> Any:
-    from pydantic import ValidationError
-
-    from api_schemas.robot import CellSpecModel
-    from planning.cell.spec import CellSpec
-
-    if path is None:
-        return CellSpec()
-    try:
-        text = path.read_text()
-        if path.suffix.lower() in (".yaml", ".yml"):
-            import yaml
-
-            doc = yaml.safe_load(text) or {}
-        else:
-            doc = json.loads(text)
-        return CellSpec.from_schema(CellSpecModel.model_validate(doc))
-    except (OSError, ValueError, ValidationError) as exc:
-        raise typer.BadParameter(f"cannot use {path}: {exc}", param_hint="--cell") from exc
 
 
 def _run(
@@ -53,17 +29,20 @@ def _run(
     from rich.console import Console
 
     from api_schemas.kinds.registration import RegistrationOptionsModel
+    from api_schemas.robot import CellSpecModel
     from planning.cell.spec import default_part_pose
     from planning.errors import PartError
+    from planning.parts import demo_part_names
     from planning.registration import RegistrationError, ScanMismatchError, read_scan, register_scan
     from service.cli.coverage import load_part_arg
+    from service.cli.inputs import read_model
 
     for flag, value in (("--units", units), ("--scan-units", scan_units)):
         if value not in ("m", "mm"):
             raise typer.BadParameter(f"{value!r}: allowed m or mm", param_hint=flag)
     if not 1 <= yaw_hypotheses <= 72:
         raise typer.BadParameter("allowed 1..72", param_hint="--yaw-hypotheses")
-    spec = f"demo:{part_spec}" if part_spec in _DEMOS else part_spec
+    spec = f"demo:{part_spec}" if part_spec in demo_part_names() else part_spec
     try:
         part = load_part_arg(spec, units)
     except PartError as exc:
@@ -72,7 +51,7 @@ def _run(
         points = read_scan(scan, 1e-3 if scan_units == "mm" else 1.0)
     except RegistrationError as exc:
         raise typer.BadParameter(str(exc), param_hint="SCAN") from exc
-    nominal = default_part_pose(part, _layout(cell))
+    nominal = default_part_pose(part, read_model(CellSpecModel, cell, "--cell"))
     console = Console(stderr=True)
     with console.status(f"registering {len(points)} points against {part.name}"):
         try:

@@ -14,7 +14,7 @@ from api_schemas.motion import MotionPlanModel
 from api_schemas.parts import DemoPartRef, PartRef
 from api_schemas.resources import CellCreate
 from planning.camera import Camera, camera_from_schema
-from planning.cell import Cell, CellSpec, build_cell
+from planning.cell import Cell, build_cell
 from planning.coverage import CoverageResult
 from planning.motion import MotionPlan
 from planning.parts import Part, demo_part, load_part
@@ -77,7 +77,7 @@ def load_cell(cell_id: str | None, part: Part, ctx: JobContext) -> Cell:
         if cell.tool is None
         else load_robot(cell.robot, tool=ThermographyTool.from_schema(cell.tool))
     )
-    return build_cell(rob, part, spec=CellSpec.from_schema(cell.layout))
+    return build_cell(rob, part, spec=cell.layout)
 
 
 def load_part_and_cell(ref: PartRef, cell_id: str | None, ctx: JobContext) -> tuple[Part, Cell]:

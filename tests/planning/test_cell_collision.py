@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import fcl
 import numpy as np
 import pytest
 import trimesh
 
+from api_schemas.robot import BoxModel, CellSpecModel
 from planning.cell import (
     EXCLUDED_LINK_PAIRS,
     SELF_COLLISION_LINK_PAIRS,
-    Box,
-    CellSpec,
     build_cell,
     default_part_pose,
 )
@@ -54,7 +53,7 @@ def _deg(*a: float) -> np.ndarray:
 
 
 def test_default_part_pose_rests_on_fixture(cell):
-    spec = CellSpec()
+    spec = CellSpecModel()
     T = default_part_pose(_box_part(), spec)
     # Cube of 0.2 m: origin above the fixture centre, bottom face on the fixture top (0.575 m).
     np.testing.assert_allclose(T[:3, 3], [1.1, 0.0, 0.575 + 0.1], atol=1e-12)
@@ -157,7 +156,11 @@ def test_joint_limits_enforced(robot, cell):
 
 def _probe_cell(robot, face_y: float):
     """Cell with a 0.2 x 0.1 x 0.2 m probe box whose near face is at y = face_y (< 0)."""
-    spec = CellSpec(keep_out=(Box("probe", (0.0, face_y - 0.05, 0.64), (0.2, 0.1, 0.2)),))
+    spec = CellSpecModel(
+        keep_out=(
+            BoxModel(name="probe", centre_m=(0.0, face_y - 0.05, 0.64), size_m=(0.2, 0.1, 0.2)),
+        )
+    )
     return build_cell(robot, _box_part(), spec=spec)
 
 
@@ -177,7 +180,7 @@ def test_min_distance_to_box_hand_computed(robot, cell):
     assert not near.is_valid(q)
     assert near.collisions(q) == [("tool_camera", "probe")]
     # With zero clearance the same configuration is valid.
-    zero = build_cell(robot, _box_part(), spec=replace(near.spec, clearance_m=0.0))
+    zero = build_cell(robot, _box_part(), spec=near.spec.model_copy(update={"clearance_m": 0.0}))
     assert zero.is_valid(q)
 
 
@@ -241,15 +244,6 @@ def test_part_inside_table_is_rejected(robot, cell):
         cell.with_part_pose(T)
     with pytest.raises(CellError, match="part_pose"):
         cell.with_part_pose(np.diag([1.0, 1.0, -1.0, 1.0]))
-
-
-def test_spec_validation():
-    with pytest.raises(CellError, match="clearance_m"):
-        CellSpec(clearance_m=-0.01)
-    with pytest.raises(CellError, match="size_m"):
-        Box("b", (0, 0, 0), (1, 0, 1))
-    with pytest.raises(CellError, match="unique"):
-        CellSpec(keep_out=(Box("table", (0, 0, 0), (1, 1, 1)),))
 
 
 def test_cell_pickles(robot, cell):

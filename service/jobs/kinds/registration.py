@@ -11,7 +11,7 @@ import numpy as np
 
 from api_schemas.kinds.registration import RegistrationJobRequest, RegistrationResultModel
 from api_schemas.robot import CellSpecModel
-from planning.cell.spec import CellSpec, default_part_pose
+from planning.cell.spec import default_part_pose
 from planning.parts import Part
 from planning.registration import register_scan
 from service.errors import JobInputError
@@ -30,7 +30,7 @@ def nominal_part_pose(part: Part, cell_id: str | None, ctx: JobContext) -> np.nd
     if rec is None:
         raise JobInputError(f"cell_id: no cell {cell_id} is stored")
     layout = CellSpecModel.model_validate(rec.body.get("layout", {}))
-    return default_part_pose(part, CellSpec.from_schema(layout))
+    return default_part_pose(part, layout)
 
 
 def run(request: RegistrationJobRequest, ctx: JobContext) -> RegistrationResultModel:
