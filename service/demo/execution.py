@@ -16,9 +16,9 @@ import numpy as np
 from api_schemas.kinds.execute import RsiOptionsModel
 from planning.pipeline import InspectionPlan
 from service.errors import RobotAdapterError
-from service.robot.execution import ExecutionEvent, ExecutionReport
-from service.robot.plan_io import load_plan
+from service.robot.plan_io import plan_trajectory
 from service.robot.rsi import RsiAdapter
+from service.robot.session import Execution, execution_result, run_adapter
 
 __all__ = ["Executed", "execute_on_simulator"]
 
@@ -45,21 +45,16 @@ def execute_on_simulator(
         The simulator or the stream failed (the reason is in the message).
     """
     robot = plan.cell.robot
-    plan_json = out_dir / "motion_plan.json"
-    plan_json.write_text(plan.motion.to_schema().model_dump_json())
-    trajectory, triggers = load_plan(plan_json, robot.limits, None, dwell_scale)
+    motion = plan.motion.to_schema()
+    (out_dir / "motion_plan.json").write_text(motion.model_dump_json())
+    trajectory, triggers = plan_trajectory(motion, robot.limits, None, dwell_scale, cell=plan.cell)
     ready = threading.Event()
     port: list[int] = []
-    result: list[ExecutionReport | RobotAdapterError] = []
-    captures: list[ExecutionEvent] = []
+    result: list[Execution | RobotAdapterError] = []
 
     def bound(addr: tuple[str, int]) -> None:
         port.append(addr[1])
         ready.set()
-
-    def on_event(event: object) -> None:
-        if isinstance(event, ExecutionEvent) and event.kind == "capture_started":
-            captures.append(event)
 
     adapter = RsiAdapter(
         robot.limits,
@@ -70,7 +65,7 @@ def execute_on_simulator(
 
     def serve() -> None:
         try:
-            result.append(adapter.execute(trajectory, triggers, on_event))
+            result.append(run_adapter(adapter, trajectory, triggers))
         except RobotAdapterError as err:
             result.append(err)
 
@@ -84,25 +79,25 @@ def execute_on_simulator(
            "--max-seconds", str(timeout_s)]  # fmt: skip
     sim = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s + 30)
     thread.join(30)
-    report = result[0] if result else None
-    if isinstance(report, RobotAdapterError):
-        raise RobotAdapterError(f"execution stopped: {report}")
-    if sim.returncode != 0 or not isinstance(report, ExecutionReport) or not report.completed:
+    execution = result[0] if result else None
+    if isinstance(execution, RobotAdapterError):
+        raise RobotAdapterError(f"execution stopped: {execution}")
+    if sim.returncode != 0 or execution is None or not execution.report.completed:
         raise RobotAdapterError(
             f"the RSI simulator ended with {sim.returncode}: {sim.stderr[-300:]}"
         )
-    lat = report.log.latencies_s() * 1e3
-    errs = list(report.viewpoint_errors_rad.values())
+    figures = execution_result(execution)
     sim_summary = json.loads(sim.stdout.strip().splitlines()[-1])
     summary: dict[str, float | int | bool | str] = {
         "adapter": "rsi over loopback UDP to the rsi-sim process",
-        "cycle_ms": 12,
+        "cycle_ms": figures.cycle_ms,
         "dwell_scale": dwell_scale,
-        "packets": len(report.log.rows),
+        "packets": figures.n_packets,
         "late_answers": int(sim_summary.get("late", 0)),
-        "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else 0.0,
-        "max_viewpoint_error_deg": float(np.degrees(max(errs))) if errs else 0.0,
-        "completed": bool(report.completed),
+        "latency_p99_ms": figures.reply_latency_p99_ms,
+        "max_viewpoint_error_deg": figures.max_viewpoint_error_deg,
+        "completed": figures.completed,
     }
+    captures = [e for e in execution.events if e.kind == "capture_started"]
     poses = tuple(robot.tcp(np.asarray(e.q_rad, dtype=np.float64)) for e in captures)
     return Executed(poses, tuple(e.index for e in captures), summary, log)

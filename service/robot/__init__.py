@@ -8,6 +8,8 @@ controller over RSI, or to an in-process simulator. Chosen by configuration.
 - ``SimulatedController`` (``service.robot.controller``): the KUKA side, used in process by
   ``sim`` and over UDP by ``thermoplan rsi-sim`` (``service.robot.rsi_sim``)
 - ``load_plan`` / ``plan_trajectory`` (``service.robot.plan_io``): what to execute
+- ``run_adapter`` / ``execution_result`` (``service.robot.session``): the one way the execute
+  job and the demo run an adapter and report its figures
 """
 
 from service.robot.adapters import ADAPTERS, make_adapter
@@ -20,16 +22,20 @@ from service.robot.execution import (
     Triggers,
 )
 from service.robot.plan_io import load_plan, plan_trajectory
+from service.robot.session import Execution, execution_result, run_adapter
 
 __all__ = [
     "ADAPTERS",
     "CaptureWindow",
+    "Execution",
     "ExecutionEvent",
     "ExecutionReport",
     "ExecutionStopped",
     "RobotAdapter",
     "Triggers",
+    "execution_result",
     "load_plan",
     "make_adapter",
     "plan_trajectory",
+    "run_adapter",
 ]

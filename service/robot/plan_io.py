@@ -2,11 +2,13 @@
 
 A ``MotionPlanModel`` carries each leg's joint waypoints, the dwell and the timing options
 but not the ruckig coefficients, so its trajectory is re-timed here with the same limits and
-options. Without the cell the blended via points cannot be re-checked for collisions, so the
-re-timed robot stops at every via point: it stays exactly on the planned (collision-checked)
-polyline and takes a little longer than ``cycle_time_s``. A CSV (``t_s,q1_rad..q6_rad`` and
-optionally ``qd1_rad_s..qd6_rad_s``) is interpolated (cubic Hermite with the velocities, a
-natural cubic spline without) and carries no viewpoints, hence no capture triggers.
+options. Given the cell the plan was made in, the blended via points are re-checked exactly
+as in planning and the re-timed motion is the planned one (checked segment by segment: a plan
+made for another cell is refused). Without the cell they cannot be re-checked, so the robot
+stops at every via point: it stays exactly on the planned (collision-checked) polyline and
+takes a little longer than ``cycle_time_s``. A CSV (``t_s,q1_rad..q6_rad`` and optionally
+``qd1_rad_s..qd6_rad_s``) is interpolated (cubic Hermite with the velocities, a natural cubic
+spline without) and carries no viewpoints, hence no capture triggers.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from api_schemas.motion import DwellModel, MotionPlanModel
+from planning.cell import Cell
 from planning.robot import JointLimits
 from planning.timing import Trajectory, dwell_segment, dwell_total_s, time_parameterise
 from service.errors import RobotAdapterError
@@ -106,8 +109,18 @@ def plan_trajectory(
     limits: JointLimits,
     legs: tuple[int, int] | None = None,
     dwell_scale: float = 1.0,
+    *,
+    cell: Cell | None = None,
 ) -> tuple[Trajectory, Triggers]:
-    """Re-time ``plan`` (legs ``[first, stop)``, dwells scaled) and its capture triggers."""
+    """Re-time ``plan`` (legs ``[first, stop)``, dwells scaled) and its capture triggers;
+    with ``cell`` the via points are blended as planned (module docstring).
+
+    Raises
+    ------
+    RobotAdapterError
+        Bad ``legs``/``dwell_scale``, or a whole plan whose moves re-timed in ``cell`` differ
+        from the stored ones.
+    """
     first, stop = legs if legs is not None else (0, len(plan.legs))
     if not 0 <= first < stop <= len(plan.legs):
         raise RobotAdapterError(
@@ -127,14 +140,30 @@ def plan_trajectory(
     traj = time_parameterise(
         [np.asarray(leg.waypoints_rad, dtype=np.float64) for leg in chosen],
         limits,
+        cell=cell,
         dwell=dwell,
         options=plan.options.timing,
     )
+    if cell is not None and (first, stop) == (0, len(plan.legs)):
+        _check_moves(plan, traj)
     total = dwell_total_s(dwell)
     if chosen[-1].to_viewpoint >= 0 and total > 0:  # a part-plan ending at a viewpoint
         traj = traj.then(Trajectory((dwell_segment(traj.q_end, total),)))
     viewpoints = [leg.to_viewpoint for leg in chosen if leg.to_viewpoint >= 0]
     return traj, triggers_for(traj, viewpoints, dwell)
+
+
+def _check_moves(plan: MotionPlanModel, trajectory: Trajectory) -> None:
+    stored = [
+        d for d, k in zip(plan.segment_durations_s, plan.segment_kinds, strict=True) if k == "move"
+    ]
+    got = [s.duration_s for s in trajectory.segments if s.kind == "move"]
+    if len(got) != len(stored) or not np.allclose(got, stored, rtol=0.0, atol=1e-9):
+        raise RobotAdapterError(
+            f"the plan's moves re-timed in this cell ({len(got)} moves, {sum(got):.3f} s) differ "
+            f"from the stored ones ({len(stored)}, {sum(stored):.3f} s): was it planned for "
+            "another cell or robot?"
+        )
 
 
 def load_plan(

@@ -18,6 +18,7 @@ from api_schemas.kinds.execute import RsiOptionsModel
 from api_schemas.motion import DwellModel, LegModel, MotionOptionsModel, MotionPlanModel
 from planning.robot import load_robot
 from service.cli import app
+from service.errors import RobotAdapterError
 from service.robot.plan_io import load_plan, plan_trajectory
 from service.robot.rsi import RsiAdapter
 
@@ -221,3 +222,52 @@ def test_udp_server_rejects_garbage_and_holds(plan_json: Path) -> None:
     held = np.array(aks[20:])
     assert np.ptp(held, axis=0).max() == 0.0  # after the stop: the same correction, no motion
     assert np.abs(np.array(aks[:20])).max() > 0  # it had been moving
+
+
+def _far_cell():
+    """A cell whose table, fixture and part stand 3 m away: every leg of plan_model() is free."""
+    import trimesh
+
+    from api_schemas.robot import BoxModel, CellSpecModel
+    from planning.cell import build_cell
+    from planning.parts import Part
+
+    mesh = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    n = len(mesh.faces)
+    part = Part("cube", mesh, np.zeros(n, np.int64), ("cube",), np.full(n, 0.003))
+    spec = CellSpecModel(
+        table=BoxModel(name="table", centre_m=(3.0, 0.0, 0.15), size_m=(0.3, 0.3, 0.3)),
+        fixture=BoxModel(name="fixture", centre_m=(3.0, 0.0, 0.35), size_m=(0.05, 0.05, 0.1)),
+        keep_out=(),
+    )
+    return build_cell(ROBOT, part, spec=spec)
+
+
+def test_retiming_in_the_plans_cell_blends_the_via_points_and_checks_them() -> None:
+    from planning.timing import time_parameterise
+
+    cell = _far_cell()
+    model = plan_model()
+    paths = [np.asarray(leg.waypoints_rad) for leg in model.legs]
+    timed = time_parameterise(paths, LIM, cell=cell, dwell=DWELL, options=model.options.timing)
+    stored = model.model_copy(
+        update={
+            "segment_durations_s": [s.duration_s for s in timed.segments],
+            "segment_kinds": [s.kind for s in timed.segments],
+        }
+    )
+    blended, trig = plan_trajectory(stored, LIM, cell=cell)
+    stopping, trig_stop = plan_trajectory(stored, LIM)
+    # the via point of leg 0 is passed at speed in the cell, stopped at without it
+    assert trig.windows[0].arrive_s < trig_stop.windows[0].arrive_s - 0.05
+    moves = [s.duration_s for s in blended.segments if s.kind == "move"]
+    np.testing.assert_allclose(
+        moves, [s.duration_s for s in timed.segments if s.kind == "move"], atol=1e-12
+    )
+    assert blended.duration_s < stopping.duration_s
+    # a plan whose stored moves this cell does not reproduce is refused, not silently changed
+    other = stored.model_copy(
+        update={"segment_durations_s": [d * 1.1 for d in stored.segment_durations_s]}
+    )
+    with pytest.raises(RobotAdapterError, match="another cell"):
+        plan_trajectory(other, LIM, cell=cell)

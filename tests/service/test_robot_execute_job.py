@@ -54,6 +54,16 @@ def test_plan_then_execute_on_the_simulator(
     assert res["max_viewpoint_error_deg"] < 0.01 and res["capped_steps"] == 0
     stops = [e["index"] for e in res["events"] if e["kind"] == "capture_stopped"]
     assert stops == plan["order"]
+    # Re-timed in the plan's own cell, the via points blend as planned: every capture starts
+    # when the stored segments (dwells scaled by 0.02) say, not later as a stop at every via
+    # point would make it.
+    scaled = [d * (0.02 if k == "dwell" else 1.0)
+              for d, k in zip(plan["segment_durations_s"], plan["segment_kinds"], strict=True)]  # fmt: skip
+    starts = np.concatenate([[0.0], np.cumsum(scaled)])
+    dwell_starts = [starts[i] for i, k in enumerate(plan["segment_kinds"]) if k == "dwell"]
+    settle = 0.02 * plan["dwell"]["settle_s"]
+    got = [e["plan_time_s"] for e in res["events"] if e["kind"] == "capture_started"]
+    np.testing.assert_allclose(got, np.add(dwell_starts[: len(got)], settle), atol=0.013)
     r = client.get(f"/v1/jobs/{job['id']}/artifacts/execution_log.csv")
     rows = list(csv.DictReader(io.StringIO(r.text)))
     assert len(rows) == res["n_packets"]

@@ -19,34 +19,28 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from functools import cache
 
 import numpy as np
 
-from api_schemas.kinds.execute import ExecuteEventModel, ExecuteJobRequest, ExecuteResultModel
+from api_schemas.kinds.execute import ExecuteJobRequest, ExecuteResultModel
 from api_schemas.motion import MotionPlanModel
 from api_schemas.thermal import ExcitationModel, SamplingModel
 from api_schemas.twin import TwinOptionsModel
 from planning.camera import Camera
-from planning.robot import Robot, load_robot
 from service.errors import JobCancelled, JobInputError, RobotAdapterError
 from service.jobs.context import JobContext
-from service.jobs.inputs import load_plan_source
+from service.jobs.inputs import SourcePlan, load_plan_source
 from service.jobs.outputs import store_thermogram
 from service.jobs.registry import JobKind
 from service.robot.adapters import make_adapter
-from service.robot.execution import CaptureWindow, ExecutionEvent, ExecutionReport, ExecutionStopped
+from service.robot.execution import CaptureWindow, ExecutionEvent
 from service.robot.plan_io import plan_trajectory
+from service.robot.session import execution_result, run_adapter
 from service.twin import DigitalTwin
 
 __all__ = ["KIND", "CaptureHook", "load_motion_plan", "run", "run_execute"]
 
 CaptureHook = Callable[[ExecutionEvent, CaptureWindow], None]
-
-
-@cache
-def _robot() -> Robot:
-    return load_robot("kr16_2")
 
 
 def load_motion_plan(job_id: str, ctx: JobContext) -> MotionPlanModel:
@@ -60,59 +54,32 @@ def load_motion_plan(job_id: str, ctx: JobContext) -> MotionPlanModel:
     return MotionPlanModel.model_validate(body)
 
 
-def _result(report: ExecutionReport, events: list[ExecutionEvent]) -> ExecuteResultModel:
-    lat = report.log.latencies_s() * 1e3
-    lat = lat if lat.size else np.zeros(1)
-    errs = report.viewpoint_errors_rad
-    return ExecuteResultModel(
-        adapter=report.adapter,
-        completed=report.completed,
-        stop_reason=report.stop_reason,
-        cycle_ms=round(report.cycle_s * 1000),
-        n_packets=len(report.log.rows),
-        paused_cycles=report.paused_cycles,
-        malformed_packets=report.malformed_packets,
-        capped_steps=report.capped_steps,
-        reply_latency_p50_ms=float(np.percentile(lat, 50)),
-        reply_latency_p99_ms=float(np.percentile(lat, 99)),
-        reply_latency_max_ms=float(lat.max()),
-        max_viewpoint_error_deg=float(np.degrees(max(errs.values()))) if errs else 0.0,
-        viewpoints_reached=[e.index for e in events if e.kind == "viewpoint_reached"],
-        events=[
-            ExecuteEventModel(
-                kind=e.kind,
-                index=e.index,
-                plan_time_s=e.plan_time_s,
-                wall_time_s=e.wall_time_s,
-                q_rad=list(e.q_rad),
-                detail=e.detail,
-            )
-            for e in events
-        ],
-    )
-
-
 def run_execute(
-    request: ExecuteJobRequest, ctx: JobContext, on_capture: CaptureHook | None = None
+    request: ExecuteJobRequest,
+    ctx: JobContext,
+    on_capture: CaptureHook | None = None,
+    source: SourcePlan | None = None,
 ) -> ExecuteResultModel:
-    """Run an ``execute`` job; ``on_capture`` is the digital-twin hook (module docstring)."""
+    """Run an ``execute`` job; ``on_capture`` is the digital-twin hook (module docstring),
+    ``source`` the plan's part and cell when the caller has loaded them already."""
     plan = load_motion_plan(request.motion_job_id, ctx)
+    source = source if source is not None else load_plan_source(request.motion_job_id, ctx)
     options = request.options
     if "cycle_ms" not in options.model_fields_set:
         options = options.model_copy(update={"cycle_ms": ctx.settings.rsi_cycle_ms})
-    limits = _robot().limits
+    limits = source.cell.robot.limits
     legs = (request.legs[0], request.legs[1]) if request.legs is not None else None
-    try:
-        trajectory, triggers = plan_trajectory(plan, limits, legs, request.dwell_scale)
+    try:  # in the plan's own cell, so the via points blend as planned
+        trajectory, triggers = plan_trajectory(
+            plan, limits, legs, request.dwell_scale, cell=source.cell
+        )
         adapter = make_adapter(ctx.settings.robot_adapter, limits, options, ctx.settings.rsi_bind)
     except RobotAdapterError as err:
         raise JobInputError(str(err)) from None
     windows = {w.viewpoint: w for w in triggers.windows}
     total = max(1, len(windows))
-    events: list[ExecutionEvent] = []
 
-    def progress(event: ExecutionEvent) -> None:
-        events.append(event)
+    def progress(event: ExecutionEvent, events: tuple[ExecutionEvent, ...]) -> None:
         if on_capture is not None and event.kind in ("capture_started", "capture_stopped"):
             on_capture(event, windows[event.index])
         if event.kind in ("viewpoint_reached", "capture_stopped"):
@@ -125,19 +92,15 @@ def run_execute(
     ctx.progress("execute", 0.0, f"{adapter.name}: {len(windows)} viewpoints")
     cancel = lambda: ctx.cancel_event.is_set() or ctx.lost_event.is_set()  # noqa: E731
     try:
-        report = adapter.execute(trajectory, triggers, progress, cancel)
-    except ExecutionStopped as err:
-        if err.report is None:
-            raise JobInputError(str(err)) from None
-        report = err.report
+        execution = run_adapter(adapter, trajectory, triggers, progress, cancel)
     except RobotAdapterError as err:  # refused before anything was sent
         raise JobInputError(str(err)) from None
-    ctx.add_artifact("execution_log.csv", "text/csv", report.log.to_csv().encode())
-    result = _result(report, events)
+    ctx.add_artifact("execution_log.csv", "text/csv", execution.report.log.to_csv().encode())
+    result = execution_result(execution)
     ctx.add_artifact(
         "events.json", "application/json", json.dumps(result.model_dump()["events"]).encode()
     )
-    if report.stop_reason == "cancelled":
+    if execution.report.stop_reason == "cancelled":
         raise JobCancelled("cancel requested: the robot was ramped to a halt and held")
     return result
 
@@ -176,7 +139,7 @@ def run(request: ExecuteJobRequest, ctx: JobContext) -> ExecuteResultModel:
         ids.append(store_thermogram(cap.thermogram, f"twin-{ctx.job_id}-vp{window.viewpoint}", ctx))
         viewpoints.append(window.viewpoint)
 
-    result = run_execute(request, ctx, on_capture)
+    result = run_execute(request, ctx, on_capture, source)
     return result.model_copy(update={"twin_thermogram_ids": ids, "twin_viewpoints": viewpoints})
 
 
