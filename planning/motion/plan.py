@@ -140,8 +140,7 @@ def plan_motion(
     options = options or MotionOptionsModel()
     report = progress or (lambda stage, fraction, message: None)
     t0 = time.perf_counter()
-    robot = cell.robot
-    home = np.asarray(robot.home, dtype=np.float64)
+    home = np.asarray(cell.robot.home, dtype=np.float64)
     if not cell.is_valid(home):
         raise MotionError(f"robot.home {np.round(home, 4).tolist()} rad is not valid in the cell")
     viewpoints = list(coverage_result.viewpoints)
@@ -158,25 +157,12 @@ def plan_motion(
         viewpoints, branches, cell, options, sequencer, keeps_coverage, ik
     )
     t_seq = time.perf_counter() - t0
-    walk = _Walk(current=home)
-    for step, (vp, b) in enumerate(zip(order, chosen, strict=True)):
-        report("motion", 0.05 + 0.85 * step / max(1, len(order)), f"leg {step} -> viewpoint {vp}")
-        walk.visit(cell, viewpoints, branches, vp, b, options, failures)
-    which = f"leg {len(walk.legs)} ({_name(walk.at)} -> home)"
-    path_home = plan_transition(
-        cell,
-        walk.current,
-        home,
-        options.transition,
-        seed=leg_seed(options, len(walk.legs)),
-        which=which,
-    )
-    walk.legs.append(Leg(len(walk.legs), walk.at, -1, path_home))
+    walk = _walk_tour(cell, viewpoints, branches, order, chosen, options, failures, report)
     t_plan = time.perf_counter() - t0 - t_seq
     report("motion", 0.92, "timing the trajectory (ruckig)")
     trajectory = time_parameterise(
         [leg.path for leg in walk.legs],
-        robot.limits,
+        cell.robot.limits,
         cell=cell,
         dwell=options.dwell,
         options=options.timing,
@@ -205,6 +191,36 @@ def plan_motion(
             "rrt_connect_legs": float(sum(leg.path.stats.method == "rrt_connect" for leg in legs)),
         },
     )
+
+
+def _walk_tour(
+    cell: Cell,
+    viewpoints: list[ViewpointLike],
+    branches: list[list[np.ndarray]],
+    order: list[int],
+    chosen: list[int],
+    options: MotionOptionsModel,
+    failures: list[LegFailure],
+    report: Progress,
+) -> _Walk:
+    """Plan home -> each viewpoint in ``order`` (branch ``chosen``) -> home; a viewpoint that
+    cannot be reached is recorded in ``failures`` and skipped."""
+    home = np.asarray(cell.robot.home, dtype=np.float64)
+    walk = _Walk(current=home)
+    for step, (vp, b) in enumerate(zip(order, chosen, strict=True)):
+        report("motion", 0.05 + 0.85 * step / max(1, len(order)), f"leg {step} -> viewpoint {vp}")
+        walk.visit(cell, viewpoints, branches, vp, b, options, failures)
+    which = f"leg {len(walk.legs)} ({_name(walk.at)} -> home)"
+    path_home = plan_transition(
+        cell,
+        walk.current,
+        home,
+        options.transition,
+        seed=leg_seed(options, len(walk.legs)),
+        which=which,
+    )
+    walk.legs.append(Leg(len(walk.legs), walk.at, -1, path_home))
+    return walk
 
 
 def _sequence(

@@ -152,10 +152,17 @@ def _submit(req: JobRequestBase, st: State) -> JobRecord:
 
 
 def build_router() -> APIRouter:
+    """The ``/v1/jobs`` routes; the request body is the union of the registered kinds."""
     router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
-    request_union = job_request_union()
-    kind_names = "|".join(job_kinds())
+    _add_create(router, job_request_union())
+    _add_list(router, "|".join(job_kinds()))
+    _add_get(router)
+    _add_cancel(router)
+    _add_delete(router)
+    return router
 
+
+def _add_create(router: APIRouter, request_union: Any) -> None:
     @router.post(
         "",
         operation_id="createJob",
@@ -183,6 +190,8 @@ def build_router() -> APIRouter:
         st.metrics_jobs_submitted.inc()
         return _job_response(rec, 202, st.settings.retry_after_s)
 
+
+def _add_list(router: APIRouter, kind_names: str) -> None:
     @router.get(
         "",
         operation_id="listJobs",
@@ -209,6 +218,8 @@ def build_router() -> APIRouter:
         token = encode_page_token(rows[-1].seq, filters) if more else ""
         return JobPage(jobs=[job_view(r) for r in rows], next_page_token=token)
 
+
+def _add_get(router: APIRouter) -> None:
     @router.get(
         "/{job_id:id}",
         operation_id="getJob",
@@ -234,6 +245,8 @@ def build_router() -> APIRouter:
             return Response(status_code=304, headers={"ETag": job_etag(rec)})
         return _job_response(rec, 200, st.settings.retry_after_s)
 
+
+def _add_cancel(router: APIRouter) -> None:
     @router.post(
         "/{job_id:id}:cancel",
         operation_id="cancelJob",
@@ -262,6 +275,8 @@ def build_router() -> APIRouter:
             raise not_found("job", job_id)
         return _job_response(rec, 200, st.settings.retry_after_s)
 
+
+def _add_delete(router: APIRouter) -> None:
     @router.delete(
         "/{job_id:id}",
         operation_id="deleteJob",
@@ -281,5 +296,3 @@ def build_router() -> APIRouter:
         st.store.delete_job(job_id)
         st.blobs.remove_job(job_id)
         return Response(status_code=204)
-
-    return router
