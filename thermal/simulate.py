@@ -148,32 +148,11 @@ def simulate(
         "thickness_m": laminate.thickness_m,
     }
     tic = time.perf_counter()
-    if model == "quadrupole":
-        rise = front_face_rise(laminate, ex, boundary, t)[:, None]
-    elif model == "fe1d":
-        res1 = solve_fe1d(laminate, ex, boundary, t, fe1d_options or Fe1dOptions())
-        rise = res1.front_rise_k[:, None]
-        meta.update(n_dofs=int(res1.mesh.nodes_m.size), n_steps=res1.n_steps)
-    else:
-        surface = flat_patch(0.12, 0.12, 0.005) if patch is None else patch
-        res3 = solve_fe3d(
-            laminate,
-            ex,
-            boundary,
-            t,
-            surface,
-            centre=centre,
-            world_from_lamp=world_from_lamp,
-            options=fe3d_options or Fe3dOptions(),
-            progress=progress,
-        )
-        rise = res3.front_rise_k
-        meta.update(
-            n_dofs=res3.n_dofs,
-            n_steps=res3.n_steps,
-            centre_index=res3.centre_index,
-            n_factorizations=res3.n_factorizations,
-        )
+    rise, solver_meta = _front_rise(
+        model, laminate, ex, boundary, t, fe1d_options, fe3d_options, patch, centre,
+        world_from_lamp, progress,
+    )  # fmt: skip
+    meta.update(solver_meta)
     meta["wall_time_s"] = time.perf_counter() - tic
     meta["absorbed_flux_w_m2"] = ex.absorbed_flux_w_m2
     meta["ambient_k"] = boundary.ambient_k
@@ -188,6 +167,48 @@ def simulate(
         cold_frames=sampling.cold_frames,
         metadata=meta,
     )
+
+
+def _front_rise(
+    model: Model,
+    laminate: Laminate,
+    ex: Excitation,
+    boundary: Boundary,
+    t: np.ndarray,
+    fe1d_options: Fe1dOptions | None,
+    fe3d_options: Fe3dOptions | None,
+    patch: trimesh.Trimesh | None,
+    centre: np.ndarray | None,
+    world_from_lamp: np.ndarray | None,
+    progress: Progress | None,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """The front-face rise (n_frames, n_points) K of ``model`` and its solver's figures."""
+    if model == "quadrupole":
+        return front_face_rise(laminate, ex, boundary, t)[:, None], {}
+    if model == "fe1d":
+        res1 = solve_fe1d(laminate, ex, boundary, t, fe1d_options or Fe1dOptions())
+        return res1.front_rise_k[:, None], {
+            "n_dofs": int(res1.mesh.nodes_m.size),
+            "n_steps": res1.n_steps,
+        }
+    surface = flat_patch(0.12, 0.12, 0.005) if patch is None else patch
+    res3 = solve_fe3d(
+        laminate,
+        ex,
+        boundary,
+        t,
+        surface,
+        centre=centre,
+        world_from_lamp=world_from_lamp,
+        options=fe3d_options or Fe3dOptions(),
+        progress=progress,
+    )
+    return res3.front_rise_k, {
+        "n_dofs": res3.n_dofs,
+        "n_steps": res3.n_steps,
+        "centre_index": res3.centre_index,
+        "n_factorizations": res3.n_factorizations,
+    }
 
 
 def patch_from_schema(spec: SimulationSpecModel) -> trimesh.Trimesh | None:
