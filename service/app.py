@@ -53,12 +53,8 @@ TAGS = [
 ]
 
 
-def create_app(settings: Settings | None = None, store: JobStore | None = None) -> FastAPI:
-    """Build the app; the store is opened from ``settings`` unless one is given."""
-    settings = settings or Settings()
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
-    own_store = store is None
-    store = store or open_store(settings.resolved_database_url())
+def _lifespan(store: JobStore, settings: Settings, own_store: bool) -> Any:
+    """Start the lease sweeper with the app, stop it (and close an own store) at shutdown."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> Any:
@@ -79,6 +75,30 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
         if own_store:
             store.close()
 
+    return lifespan
+
+
+def _declare_webhooks(app: FastAPI) -> None:
+    """The ``job.completed`` callback in the OpenAPI document (``webhooks``)."""
+
+    @app.webhooks.post("job.completed", operation_id="jobCompleted", tags=["jobs"])
+    def job_completed(body: JobCompletedEvent) -> None:
+        """Sent to the job's `webhook_url` when it ends (succeeded, failed or cancelled).
+
+        Signed per Standard Webhooks: verify `webhook-signature` (v1 HMAC-SHA256 over
+        `{webhook-id}.{webhook-timestamp}.{body}`) with the server's secret; deduplicate on
+        `webhook-id`. Failed deliveries are retried with exponential backoff.
+        """
+
+
+def create_app(settings: Settings | None = None, store: JobStore | None = None) -> FastAPI:
+    """Build the app; the store is opened from ``settings`` unless one is given."""
+    settings = settings or Settings()
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    own_store = store is None
+    store = store or open_store(settings.resolved_database_url())
+
+    lifespan = _lifespan(store, settings, own_store)
     app = FastAPI(
         title="thermoplan",
         version="0.1.0",
@@ -111,15 +131,7 @@ def create_app(settings: Settings | None = None, store: JobStore | None = None) 
     for router in routers:
         app.include_router(router)
 
-    @app.webhooks.post("job.completed", operation_id="jobCompleted", tags=["jobs"])
-    def job_completed(body: JobCompletedEvent) -> None:
-        """Sent to the job's `webhook_url` when it ends (succeeded, failed or cancelled).
-
-        Signed per Standard Webhooks: verify `webhook-signature` (v1 HMAC-SHA256 over
-        `{webhook-id}.{webhook-timestamp}.{body}`) with the server's secret; deduplicate on
-        `webhook-id`. Failed deliveries are retried with exponential backoff.
-        """
-
+    _declare_webhooks(app)
     install_docs(app)
     app.add_middleware(BodyAndIdempotencyMiddleware, get_state=lambda: app.state)
     app.add_middleware(RateLimitMiddleware, get_state=lambda: app.state)

@@ -13,7 +13,7 @@ from typing import Any
 
 from service.auth import authenticate
 from service.problems import PROBLEM_MEDIA_TYPE, problem_bytes
-from service.store import call_store
+from service.store import IdempotencyOutcome, call_store
 
 __all__ = [
     "BodyAndIdempotencyMiddleware",
@@ -99,6 +99,37 @@ async def send_problem(
         }
     )
     await send({"type": "http.response.body", "body": body})
+
+
+async def _answer_from_record(send: Send, outcome: IdempotencyOutcome) -> bool:
+    """Answer a key already seen (a replay, a different body, or still in flight) from the
+    store without running the request; False when the request is new and must run."""
+    if outcome.status == "mismatch":
+        await send_problem(
+            send,
+            422,
+            "this Idempotency-Key was already used with a different request body or path; "
+            "use a new key for a new request",
+            "idempotency-mismatch",
+        )
+        return True
+    if outcome.status == "pending":
+        await send_problem(
+            send,
+            409,
+            "a request with this Idempotency-Key is still being processed; retry later",
+            "idempotency-in-flight",
+        )
+        return True
+    if outcome.status == "replay":
+        hdrs = [(k.encode(), v.encode()) for k, v in outcome.response_headers.items()]
+        hdrs.append((b"idempotent-replayed", b"true"))
+        await send(
+            {"type": "http.response.start", "status": outcome.response_status, "headers": hdrs}
+        )
+        await send({"type": "http.response.body", "body": outcome.response_body})
+        return True
+    return False
 
 
 class BodyAndIdempotencyMiddleware:
@@ -189,30 +220,7 @@ class BodyAndIdempotencyMiddleware:
         outcome = await call_store(
             store, store.idempotency_begin, scope_key, fingerprint, PENDING_STALE_S
         )
-        if outcome.status == "mismatch":
-            await send_problem(
-                send,
-                422,
-                "this Idempotency-Key was already used with a different request body or path; "
-                "use a new key for a new request",
-                "idempotency-mismatch",
-            )
-            return
-        if outcome.status == "pending":
-            await send_problem(
-                send,
-                409,
-                "a request with this Idempotency-Key is still being processed; retry later",
-                "idempotency-in-flight",
-            )
-            return
-        if outcome.status == "replay":
-            hdrs = [(k.encode(), v.encode()) for k, v in outcome.response_headers.items()]
-            hdrs.append((b"idempotent-replayed", b"true"))
-            await send(
-                {"type": "http.response.start", "status": outcome.response_status, "headers": hdrs}
-            )
-            await send({"type": "http.response.body", "body": outcome.response_body})
+        if await _answer_from_record(send, outcome):
             return
         captured: dict[str, Any] = {"status": 500, "headers": {}, "body": []}
 
