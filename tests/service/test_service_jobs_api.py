@@ -220,7 +220,10 @@ def test_a_worker_that_lost_its_lease_cannot_complete(
     assert job["state"] == "succeeded" and job["attempt"] == 2
     assert job["result"]["worker_id"] == "successor"
     finals = [e for e in store.job_events(jid) if e[0] != "claimed"]
-    assert finals == [("succeeded", 2, "successor")]
+    # The API's lease sweeper may see the expired lease before the successor claims the job
+    # (then it logs the requeue); either way the partitioned worker's completion is refused.
+    assert finals[-1] == ("succeeded", 2, "successor")
+    assert all(e[0] == "requeued" for e in finals[:-1]), finals
     assert not (settings.data_dir / "artifacts" / jid / "1").exists()
 
 
