@@ -145,11 +145,7 @@ def plan_motion(
         raise MotionError(f"robot.home {np.round(home, 4).tolist()} rad is not valid in the cell")
     viewpoints = list(coverage_result.viewpoints)
     branches = _branches(viewpoints, cell)
-    failures = [
-        LegFailure(i, f"viewpoint {i}", "no IK branch of the viewpoint is collision-free", 0.0)
-        for i, b in enumerate(branches)
-        if not b
-    ]
+    failures = _unreachable(branches)
     if failures and options.on_failure == "raise":
         raise MotionError(f"{failures[0].which}: {failures[0].reason}")
     report("motion", 0.0, f"sequencing {len(viewpoints) - len(failures)} viewpoints")
@@ -187,10 +183,24 @@ def plan_motion(
             "transitions_s": t_plan,
             "timing_s": t_time,
             "total_s": time.perf_counter() - t0,
-            "validity_checks": float(sum(leg.path.stats.validity_checks for leg in legs)),
-            "rrt_connect_legs": float(sum(leg.path.stats.method == "rrt_connect" for leg in legs)),
+            **_leg_counts(legs),
         },
     )
+
+
+def _leg_counts(legs: list[Leg]) -> dict[str, float]:
+    return {
+        "validity_checks": float(sum(leg.path.stats.validity_checks for leg in legs)),
+        "rrt_connect_legs": float(sum(leg.path.stats.method == "rrt_connect" for leg in legs)),
+    }
+
+
+def _unreachable(branches: list[list[np.ndarray]]) -> list[LegFailure]:
+    return [
+        LegFailure(i, f"viewpoint {i}", "no IK branch of the viewpoint is collision-free", 0.0)
+        for i, b in enumerate(branches)
+        if not b
+    ]
 
 
 def _walk_tour(

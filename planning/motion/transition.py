@@ -90,21 +90,16 @@ def _state_array(state: Any, n: int) -> np.ndarray:
     return np.fromiter((state[i] for i in range(n)), dtype=np.float64, count=n)
 
 
-def _rrt_connect(
+def _scaled_problem(
     counter: _Counter,
     lower: np.ndarray,
     upper: np.ndarray,
     q_start: np.ndarray,
     q_goal: np.ndarray,
-    options: TransitionOptionsModel,
-    seed: int,
     resolution: float,
     w: np.ndarray,
-) -> tuple[np.ndarray | None, np.ndarray | None, str, float, float]:
-    """(raw, simplified, status, planning_s, simplify_s); paths None when none was found.
-
-    OMPL works in x = w * q (w: lever arms, m/rad); paths come back in q (rad).
-    """
+) -> tuple[Any, Any]:
+    """(SpaceInformation, SimpleSetup) of the query in x = w * q, validity through ``counter``."""
     n = q_start.size
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
@@ -122,6 +117,39 @@ def _rrt_connect(
         start[i] = float(w[i] * q_start[i])
         goal[i] = float(w[i] * q_goal[i])
     setup.setStartAndGoalStates(start, goal)
+    return si, setup
+
+
+def _simplify(si: Any, path: Any, options: TransitionOptionsModel) -> None:
+    """Shortcut and reduce ``path`` in place (OMPL's simplifier, bounded rounds)."""
+    simplifier = og.PathSimplifier(si)
+    # RRT-Connect's few long edges leave shortcutting nothing to cut: subdivide first
+    path.interpolate(max(path.getStateCount(), options.simplify_states))
+    for _ in range(options.simplify_rounds):
+        reduced = simplifier.reduceVertices(path)
+        shortcut = simplifier.partialShortcutPath(path)
+        if not (reduced or shortcut):
+            break
+    simplifier.reduceVertices(path)
+
+
+def _rrt_connect(
+    counter: _Counter,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    options: TransitionOptionsModel,
+    seed: int,
+    resolution: float,
+    w: np.ndarray,
+) -> tuple[np.ndarray | None, np.ndarray | None, str, float, float]:
+    """(raw, simplified, status, planning_s, simplify_s); paths None when none was found.
+
+    OMPL works in x = w * q (w: lever arms, m/rad); paths come back in q (rad).
+    """
+    n = q_start.size
+    si, setup = _scaled_problem(counter, lower, upper, q_start, q_goal, resolution, w)
     with _OMPL_LOCK:
         # OMPL complains that reseeding after the first RNG "will not be deterministic"; it
         # reseeds the seed generator all the same, which is what makes the next RNGs repeat.
@@ -141,15 +169,7 @@ def _rrt_connect(
         path = setup.getSolutionPath()
         raw = np.array([_state_array(path.getState(k), n) for k in range(path.getStateCount())]) / w
         t1 = time.perf_counter()
-        simplifier = og.PathSimplifier(si)
-        # RRT-Connect's few long edges leave shortcutting nothing to cut: subdivide first
-        path.interpolate(max(path.getStateCount(), options.simplify_states))
-        for _ in range(options.simplify_rounds):
-            reduced = simplifier.reduceVertices(path)
-            shortcut = simplifier.partialShortcutPath(path)
-            if not (reduced or shortcut):
-                break
-        simplifier.reduceVertices(path)
+        _simplify(si, path, options)
         simplify_s = time.perf_counter() - t1
     simplified = (
         np.array([_state_array(path.getState(k), n) for k in range(path.getStateCount())]) / w
