@@ -27,6 +27,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
@@ -207,13 +208,95 @@ def _requeue_phase(
         store.close()
 
 
+def _keys(data: Path) -> list[dict[str, str]]:
+    """One write-scoped API key per client, created in the store before the API starts."""
+    from service.auth import create_api_key
+    from service.store import open_store
+
+    store = open_store(f"sqlite:///{data / 'thermoplan.sqlite3'}")
+    keys = [
+        {"Authorization": f"Bearer {create_api_key(store, f'bench-{n}', ('write',))[0]}"}
+        for n in range(CLIENTS)
+    ]
+    store.close()
+    return keys
+
+
+def _wait_healthy(base: str, api: subprocess.Popen[bytes], log: Path) -> None:
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            if httpx.get(base + "/healthz", timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        if time.monotonic() > deadline or api.poll() is not None:
+            raise RuntimeError(f"API did not start; see {log}")
+        time.sleep(0.1)
+
+
+def _worker(n: int, env: dict[str, str], tmp: Path) -> tuple[str, subprocess.Popen[bytes]]:
+    name = f"bench-{n}"
+    args = ["worker", "--worker-id", name, "--log-level", "WARNING"]
+    return name, _spawn(args, env, tmp / f"w{n}.log")
+
+
+@dataclass(frozen=True)
+class _Phases:
+    """What each phase measured (latencies in s; ``out``/``paced`` as ``_load_phase`` gives)."""
+
+    ref: list[float]
+    out: dict[str, list]
+    wall: float
+    paced_ref: list[float]
+    paced: dict[str, list]
+    paced_wall: float
+    requeues: list[tuple[float, str]]
+
+
+def _measure(
+    port: int, seconds: float, keys: list[dict[str, str]], env: dict[str, str], tmp: Path
+) -> _Phases:
+    """Every phase against a running API: healthz references, stress, paced, two requeues."""
+    data = Path(env["THERMOPLAN_DATA_DIR"])
+    named = [_worker(w, env, tmp) for w in range(2)]
+    procs = [p for _, p in named]
+    try:
+        ref_s = min(10.0, max(3.0, seconds / 6))
+        ref = _healthz_phase(port, ref_s, keys)
+        t0 = time.perf_counter()
+        out = _load_phase(port, seconds, keys, POLL_S, "stress")
+        wall = time.perf_counter() - t0
+        paced_ref = _healthz_phase(port, ref_s, keys)
+        t0 = time.perf_counter()
+        paced = _load_phase(port, max(10.0, seconds / 2), keys, None, "paced")
+        paced_wall = time.perf_counter() - t0
+        requeues = [_requeue_phase(port, keys[0], named, data)]
+        named.append(_worker(2, env, tmp))
+        procs.append(named[-1][1])
+        requeues.append(_requeue_phase(port, keys[0], named, data))
+    finally:
+        _stop(procs)
+    return _Phases(ref, out, wall, paced_ref, paced, paced_wall, requeues)
+
+
+def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
+    for p in procs:
+        p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
 def run() -> str:
     seconds = float(os.environ.get("BENCH_SERVICE_SECONDS", "60"))
     tmp = Path(tempfile.mkdtemp(prefix="thermoplan-bench-"))
     data = tmp / "data"
     data.mkdir()
     port = _port()
-    base = f"http://127.0.0.1:{port}"
     env = {
         **os.environ,
         "THERMOPLAN_DATA_DIR": str(data),
@@ -221,84 +304,37 @@ def run() -> str:
         "THERMOPLAN_LEASE_S": str(LEASE_S),
         "THERMOPLAN_SWEEP_INTERVAL_S": str(SWEEP_S),
     }
-    from service.auth import create_api_key
-    from service.settings import Settings
-    from service.store import open_store
-
-    limits = Settings()
-    store = open_store(f"sqlite:///{data / 'thermoplan.sqlite3'}")
-    keys = [
-        {"Authorization": f"Bearer {create_api_key(store, f'bench-{n}', ('write',))[0]}"}
-        for n in range(CLIENTS)
-    ]
-    store.close()
-    headers = keys[0]
+    keys = _keys(data)
     api_procs = os.environ.get("BENCH_SERVICE_API_WORKERS", "1")
     serve = ["serve", "--host", "127.0.0.1", "--port", str(port), "--log-level", "WARNING"]
-    procs = [_spawn([*serve, "--workers", api_procs], env, tmp / "api.log")]
+    api = _spawn([*serve, "--workers", api_procs], env, tmp / "api.log")
     try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(base + "/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline or procs[0].poll() is not None:
-                raise RuntimeError("API did not start; see " + str(tmp / "api.log"))
-            time.sleep(0.1)
-        named = []
-        for w in range(2):
-            named.append(
-                (
-                    f"bench-{w}",
-                    _spawn(
-                        ["worker", "--worker-id", f"bench-{w}", "--log-level", "WARNING"],
-                        env,
-                        tmp / f"w{w}.log",
-                    ),
-                )
-            )
-        procs += [p for _, p in named]
-        ref = _healthz_phase(port, min(10.0, max(3.0, seconds / 6)), keys)
-        t0 = time.perf_counter()
-        out = _load_phase(port, seconds, keys, POLL_S, "stress")
-        wall = time.perf_counter() - t0
-        paced_s = max(10.0, seconds / 2)
-        paced_ref = _healthz_phase(port, min(10.0, max(3.0, seconds / 6)), keys)
-        t0 = time.perf_counter()
-        paced = _load_phase(port, paced_s, keys, None, "paced")
-        paced_wall = time.perf_counter() - t0
-        requeues = [_requeue_phase(port, headers, named, data)]
-        named.append(
-            (
-                "bench-2",
-                _spawn(
-                    ["worker", "--worker-id", "bench-2", "--log-level", "WARNING"],
-                    env,
-                    tmp / "w2.log",
-                ),
-            )
-        )
-        procs.append(named[-1][1])
-        requeues.append(_requeue_phase(port, headers, named, data))
+        _wait_healthy(f"http://127.0.0.1:{port}", api, tmp / "api.log")
+        m = _measure(port, seconds, keys, env, tmp)
     finally:
-        for p in procs:
-            p.send_signal(signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-    long_ids = [j for _, j in requeues]
-    lost, dup, extra, counts = _check_store(data, out["ids"] + paced["ids"] + long_ids)
+        _stop([api])
+    checked = _check_store(data, m.out["ids"] + m.paced["ids"] + [j for _, j in m.requeues])
+    shutil.rmtree(tmp, ignore_errors=True)
+    return _table(m, checked, seconds, api_procs)
+
+
+def _table(
+    m: _Phases,
+    checked: tuple[int, int, int, dict[str, int]],
+    seconds: float,
+    api_procs: str,
+) -> str:
+    from service.settings import Settings
+
+    limits = Settings()
+    ref, out, wall = m.ref, m.out, m.wall
+    paced_ref, paced, paced_wall, requeues = m.paced_ref, m.paced, m.paced_wall, m.requeues
+    lost, dup, extra, counts = checked
     hp50, hp99 = np.percentile(paced_ref, [50, 99])
     n_limited = len(out["limited"])
     n_calls = len(out["submit"]) + len(out["poll"])
     slowest = max(max(out["submit"]), max(out["poll"]))
     requeue = float(np.median([t for t, _ in requeues]))
-    shutil.rmtree(tmp, ignore_errors=True)
     h50, h99 = np.percentile(ref, [50, 99])
     s50, s99 = np.percentile(out["submit"], [50, 99])
     p50, p99 = np.percentile(out["poll"], [50, 99])
