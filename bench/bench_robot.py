@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from bench.timing_utils import median_time
-from planning.robot import load_robot, rotation_error
+from planning.robot import Robot, load_robot, rotation_error
 
 N = 2000  # configurations per timing
 N_IK = 300  # poses per IK timing
@@ -32,9 +32,18 @@ def _dls_ik(robot, model, data, fid, T: np.ndarray, q0: np.ndarray) -> np.ndarra
 
 def run() -> str:
     robot = load_robot("kr16_2")
-    model, data, fid = robot.pinocchio
     rng = np.random.default_rng(0)
     qs = rng.uniform(robot.limits.lower, robot.limits.upper, size=(N, 6))
+    return _fk_section(robot, qs) + _ik_section(robot, qs)
+
+
+def _row(name: str, t: float, ref: float, refname: str) -> str:
+    return f"| {name} | {t * 1e6:.1f} us | {1 / t:,.0f} /s | {t / ref:.2f} x {refname} |"
+
+
+def _fk_section(robot: Robot, qs: np.ndarray) -> str:
+    """FK and Jacobians against pinocchio called from Python on the same URDF and q."""
+    model, data, fid = robot.pinocchio
 
     def pin_fk() -> None:
         for q in qs:
@@ -55,6 +64,32 @@ def run() -> str:
     t_jac = median_time(lambda: [robot.jacobian(q) for q in qs], repeats=5) / N
     t_jmany = median_time(lambda: robot.jacobian_many(qs), repeats=5) / N
 
+    lines = [
+        "## Robot kinematics (KR 16-2)",
+        "",
+        f"Random q inside the limits; per-call times are medians of repeated loops over {N} "
+        f"configurations ({N_IK} poses for IK). Reference = pinocchio called from Python on the "
+        "same URDF and q (forwardKinematics + updateFramePlacements; computeFrameJacobian).",
+        "",
+        "| operation | time per call | rate | ratio |",
+        "|---|---|---|---|",
+        f"| pinocchio FK (reference) | {t_pin * 1e6:.1f} us | {1 / t_pin:,.0f} /s | 1.00 |",
+        _row("robot.fk (pinocchio backend, returns a 4x4 array)", t_fk, t_pin, "pinocchio FK"),
+        _row("closed-form FK, scalar Python (kinematics.flange)", t_cf, t_pin, "pinocchio FK"),
+        _row("tcp", t_tcp, t_pin, "pinocchio FK"),
+        _row("fk_many (batched NumPy, per q)", t_many, t_pin, "pinocchio FK"),
+        _row("link_poses (8 frames)", t_lp, t_pin, "pinocchio FK"),
+        f"| pinocchio Jacobian (reference) | {t_pjac * 1e6:.1f} us | {1 / t_pjac:,.0f} /s | 1.00 |",
+        _row("jacobian", t_jac, t_pjac, "pinocchio Jacobian"),
+        _row("jacobian_many (per q)", t_jmany, t_pjac, "pinocchio Jacobian"),
+        "",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _ik_section(robot: Robot, qs: np.ndarray) -> str:
+    """All-branch IK against damped least squares (one branch) on the same poses."""
+    model, data, fid = robot.pinocchio
     Ts = robot.fk_many(qs[:N_IK])
     n_sol = sum(len(robot.ik(T, frame="flange")) for T in Ts)
     t_ik = median_time(lambda: [robot.ik(T, frame="flange") for T in Ts], repeats=3) / N_IK
@@ -70,28 +105,7 @@ def run() -> str:
     per_sol = t_ik / (n_sol / N_IK)
     dls_per_sol = t_dls / max(ok / 100, 1e-9)
 
-    def row(name: str, t: float, ref: float, refname: str) -> str:
-        return f"| {name} | {t * 1e6:.1f} us | {1 / t:,.0f} /s | {t / ref:.2f} x {refname} |"
-
     lines = [
-        "## Robot kinematics (KR 16-2)",
-        "",
-        f"Random q inside the limits; per-call times are medians of repeated loops over {N} "
-        f"configurations ({N_IK} poses for IK). Reference = pinocchio called from Python on the "
-        "same URDF and q (forwardKinematics + updateFramePlacements; computeFrameJacobian).",
-        "",
-        "| operation | time per call | rate | ratio |",
-        "|---|---|---|---|",
-        f"| pinocchio FK (reference) | {t_pin * 1e6:.1f} us | {1 / t_pin:,.0f} /s | 1.00 |",
-        row("robot.fk (pinocchio backend, returns a 4x4 array)", t_fk, t_pin, "pinocchio FK"),
-        row("closed-form FK, scalar Python (kinematics.flange)", t_cf, t_pin, "pinocchio FK"),
-        row("tcp", t_tcp, t_pin, "pinocchio FK"),
-        row("fk_many (batched NumPy, per q)", t_many, t_pin, "pinocchio FK"),
-        row("link_poses (8 frames)", t_lp, t_pin, "pinocchio FK"),
-        f"| pinocchio Jacobian (reference) | {t_pjac * 1e6:.1f} us | {1 / t_pjac:,.0f} /s | 1.00 |",
-        row("jacobian", t_jac, t_pjac, "pinocchio Jacobian"),
-        row("jacobian_many (per q)", t_jmany, t_pjac, "pinocchio Jacobian"),
-        "",
         f"IK: closed form + refinement returns all branches ({n_sol / N_IK:.1f} on average per "
         f"pose); the reference is damped least squares (pinocchio FK/Jacobian, seed = home, "
         f"tol 1e-10) which finds one branch and converged on {ok}/100 poses.",

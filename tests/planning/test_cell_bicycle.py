@@ -60,7 +60,7 @@ def test_many_matches_single_on_bicycle(cell, rng):
 def test_side_surfaces_reachable_from_both_sides(cell):
     """Most side-facing surface points (normals within 45 deg of +-y, both sides of the frame
     plane) have a valid camera pose 0.4 m along the normal (6 rolls, or tilted 20 deg towards
-    the robot). The placement study in CellSpec found ~96 %; require 85 %."""
+    the robot). The placement study in CellSpecModel found ~96 %; require 85 %."""
     mesh = cell.world_mesh_of_part()
     pts, fi = mesh.sample(400, return_index=True, seed=5)
     nrm = mesh.face_normals[fi]
