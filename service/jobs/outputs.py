@@ -4,10 +4,10 @@ analysis job can take them by id (the simulation job's record, the twin's captur
 from __future__ import annotations
 
 import tempfile
-import time
 from pathlib import Path
 
 from service.jobs.context import JobContext
+from service.store.thermograms import put_thermogram
 from thermal.io import write_thermogram
 from thermal.thermogram import Thermogram
 
@@ -25,21 +25,5 @@ def store_thermogram(
 ) -> str:
     """Store ``thermogram`` (NPZ) as a thermogram resource; returns its id (sha256)."""
     data = thermogram_npz(thermogram) if data is None else data
-    digest = ctx.blobs.put("thermogram", data, "npz")
-    n, h, w = thermogram.frames.shape
-    ctx.store.put_resource(
-        "thermogram",
-        digest,
-        {
-            "id": digest,
-            "name": name,
-            "file_type": "npz",
-            "size_bytes": len(data),
-            "n_frames": int(n),
-            "height": int(h),
-            "width": int(w),
-            "frame_rate_hz": float(thermogram.frame_rate_hz),
-            "created_at": time.time(),
-        },
-    )
-    return digest
+    rec, _ = put_thermogram(ctx.store, ctx.blobs, data, "npz", thermogram, name)
+    return rec.id

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import tempfile
-import time
 from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
 
@@ -22,6 +21,7 @@ from service.routers.common import (
     resource_page,
     state,
 )
+from service.store.thermograms import put_thermogram
 from thermal.errors import ThermalError
 from thermal.io import read_thermogram
 from thermal.thermogram import Thermogram
@@ -121,22 +121,8 @@ def upload_thermogram(
     status = 200
     if rec is None:
         tg = _inspect(data, ext)
-        n, h, w = tg.frames.shape
-        times = tg.times_s
-        rate = float((len(times) - 1) / (times[-1] - times[0])) if len(times) > 1 else None
-        body = {
-            "id": digest,
-            "name": name or FsPath(filename).stem or "thermogram",
-            "file_type": ext,
-            "size_bytes": len(data),
-            "n_frames": int(n),
-            "height": int(h),
-            "width": int(w),
-            "frame_rate_hz": rate,
-            "created_at": time.time(),
-        }
-        st.blobs.put("thermogram", data, ext)
-        rec, created = st.store.put_resource("thermogram", digest, body)
+        stem = name or FsPath(filename).stem or "thermogram"
+        rec, created = put_thermogram(st.store, st.blobs, data, ext, tg, stem)
         status = 201 if created else 200
     return Response(
         ThermogramModel(**rec.body).model_dump_json(),
