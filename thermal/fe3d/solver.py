@@ -362,6 +362,27 @@ class _Radiation:
         return dot(self.w_f, self.h_f * tf - gf) + dot(self.w_b, self.h_b * tb - gb)
 
 
+def _factor(
+    factors: dict[tuple[float, float], object],
+    system: _System,
+    options: Fe3dOptions,
+    h: float,
+    c0: float,
+) -> tuple[object, float]:
+    """The factorised step matrix c0/h M + K (cached per step size and scheme) and the
+    seconds spent factorising it now (0 from the cache)."""
+    key = (round(h, 14), round(c0, 12))
+    lu = factors.get(key)
+    if lu is not None:
+        return lu, 0.0
+    if len(factors) >= options.max_factorizations:
+        raise SimulationError("fe3d step grid needs too many distinct factorisations")
+    tic = time.perf_counter()
+    lu = make_solver((c0 / h * system.m + system.k).tocsr(), system.mesh, options)
+    factors[key] = lu
+    return lu, time.perf_counter() - tic
+
+
 def _march(
     system: _System,
     excitation: Excitation,
@@ -400,15 +421,8 @@ def _march(
         c0, c1, c2 = (
             ((1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w)) if bdf2 else (1.0, -1.0, 0.0)
         )
-        key = (round(h, 14), round(c0, 12))
-        lu = factors.get(key)
-        if lu is None:
-            if len(factors) >= options.max_factorizations:
-                raise SimulationError("fe3d step grid needs too many distinct factorisations")
-            tic = time.perf_counter()
-            lu = make_solver((c0 / h * system.m + system.k).tocsr(), system.mesh, options)
-            factors[key] = lu
-            t_factor += time.perf_counter() - tic
+        lu, t_new = _factor(factors, system, options, h, c0)
+        t_factor += t_new
         tic = time.perf_counter()
         history = c1 * theta + c2 * theta_prev if bdf2 else -theta
         base = system.load * shape[j] - system.m @ history / h
