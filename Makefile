@@ -4,13 +4,21 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck pytest bench openapi clean venv system-deps viewer
+.PHONY: demo test prepare lint typecheck pytest bench openapi clean venv system-deps viewer
 
+# What the tests need; the benchmarks' reference libraries (the `bench` extra: Open3D alone is
+# ~300 MB) only for `make bench`.
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev,postgres,dask]"
 	touch $(STAMP)
+
+BENCH_STAMP := $(VENV)/.installed-bench
+
+$(BENCH_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e ".[dev,postgres,dask,bench]"
+	touch $(BENCH_STAMP)
 
 # The web viewer's script: three.js bundled by esbuild (both from npm, pinned by the lock file)
 # into the Python package, so the service needs no CDN at run time.
@@ -37,25 +45,30 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy api_schemas planning thermal service
 
-# The PostgreSQL store's tests start a throw-away server: install one where we may (root with
-# apt), else those tests skip with the reason.
+# The PostgreSQL store's tests start a throw-away server, the web viewer's tests drive a real
+# headless Chromium (both Debian's): install what is missing where we may (root with apt), in one
+# apt-get update and one install; else those tests skip with the reason.
+SYSTEM_PKGS = $(if $(shell command -v initdb || ls /usr/lib/postgresql/*/bin/initdb 2>/dev/null),,postgresql) \
+              $(if $(shell command -v chromium),,chromium)
+
 system-deps:
-	@command -v initdb >/dev/null || ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || \
+	@pkgs="$(strip $(SYSTEM_PKGS))"; [ -z "$$pkgs" ] || \
 	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; } || \
-	  echo "no PostgreSQL server here: the PostgreSQL store tests will skip"
-	@# the web viewer's tests drive a real headless Chromium (Debian's package)
-	@command -v chromium >/dev/null || \
-	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } || \
-	  echo "no Chromium here: the web viewer's browser tests will skip"
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$pkgs >/dev/null; } || \
+	  echo "could not install $$pkgs: the PostgreSQL store / web viewer browser tests will skip"
 
 pytest: $(STAMP) system-deps viewer
 	$(PY) -m pytest -n 2 --timeout=900
 
-test: lint typecheck pytest
+# CI time: the network-bound steps (apt-get, npm ci) overlap the CPU-bound ones (pip's builds,
+# mypy with a cold cache); pytest then has both cores to itself.
+prepare:
+	$(MAKE) --no-print-directory -j4 --output-sync=target lint typecheck system-deps viewer
 
-bench: $(STAMP)
+test: prepare
+	$(MAKE) --no-print-directory pytest
+
+bench: $(BENCH_STAMP)
 	$(PY) -m bench
 
 openapi: $(STAMP)
