@@ -5,15 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planning.cell import build_cell
-from planning.robot import load_robot
-
-parts = pytest.importorskip("planning.parts")
-
 
 @pytest.fixture(scope="module")
-def cell():
-    return build_cell(load_robot("kr16_2"), parts.bicycle_frame())
+def cell(demo_cell):
+    return demo_cell  # build_cell(load_robot("kr16_2"), parts.bicycle_frame()), once per worker
 
 
 def _look_at(cam: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -6,15 +6,12 @@ import fcl
 import numpy as np
 import pytest
 
-from planning.cell import PartDistanceField, build_cell
-from planning.robot import load_robot
-
-parts = pytest.importorskip("planning.parts")
+from planning.cell import PartDistanceField
 
 
 @pytest.fixture(scope="module")
-def cell():
-    return build_cell(load_robot("kr16_2"), parts.bicycle_frame())
+def cell(demo_cell):
+    return demo_cell  # build_cell(load_robot("kr16_2"), parts.bicycle_frame()), once per worker
 
 
 def _near_part_configs(cell, rng, n_points: int = 60) -> np.ndarray:

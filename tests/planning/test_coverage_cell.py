@@ -59,11 +59,8 @@ def test_cli_writes_schema_json_and_png(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_demo_frame_default_plan_beats_the_greedy() -> None:
-    from planning.parts import bicycle_frame
-
-    part = bicycle_frame()
-    cell = build_cell(load_robot("kr16_2"), part)
+def test_demo_frame_default_plan_beats_the_greedy(demo_cell) -> None:
+    part, cell = demo_cell.part, demo_cell  # the bicycle frame in the default cell
     opts = CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=150), time_limit_s=5.0)
     res = plan_coverage(part, cell, Camera(), opts)
     s = res.stats

@@ -16,12 +16,8 @@ from planning.timing import time_parameterise
 
 
 @pytest.fixture(scope="module")
-def cell():
-    from planning.cell import build_cell
-    from planning.parts import bicycle_frame
-    from planning.robot import load_robot
-
-    return build_cell(load_robot("kr16_2"), bicycle_frame())
+def cell(demo_cell):
+    return demo_cell  # build_cell(load_robot("kr16_2"), bicycle_frame()), once per worker
 
 
 def _valid_near(cell, rng: np.random.Generator, centre: np.ndarray, spread: float) -> np.ndarray:

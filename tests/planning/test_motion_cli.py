@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from api_schemas.coverage import CoverageResultModel, CoverageStatsModel
 from api_schemas.motion import MotionPlanModel
+from planning.cell import Cell
 
 
 def _zero(annotation: object) -> object:
@@ -24,14 +25,9 @@ def _zero(annotation: object) -> object:
     return 0.0
 
 
-def _coverage_json(path: Path) -> int:
+def _coverage_json(path: Path, cell: Cell) -> int:
     """A CoverageResultModel with viewpoints at valid configurations of the demo cell."""
-    from planning.cell import build_cell
-    from planning.parts import bicycle_frame
-    from planning.robot import load_robot
-
-    robot = load_robot("kr16_2")
-    cell = build_cell(robot, bicycle_frame())
+    robot = cell.robot
     rng = np.random.default_rng(2)
     vps = []
     while len(vps) < 3:
@@ -74,10 +70,10 @@ def _coverage_json(path: Path) -> int:
 
 
 @pytest.mark.slow
-def test_motion_command_writes_plan_json_and_csv(tmp_path: Path) -> None:
+def test_motion_command_writes_plan_json_and_csv(tmp_path: Path, demo_cell: Cell) -> None:
     from service.cli import app
 
-    n = _coverage_json(tmp_path / "coverage.json")
+    n = _coverage_json(tmp_path / "coverage.json", demo_cell)
     (tmp_path / "options.json").write_text(json.dumps({"seed": 3, "dwell": {"cooling_s": 10.0}}))
     result = CliRunner().invoke(
         app,
