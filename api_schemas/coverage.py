@@ -88,11 +88,45 @@ class CandidateOptionsModel(Frozen):
     standoff_scale: float = Field(
         default=1.0, gt=0, description="Candidate standoff as a fraction of the ideal standoff."
     )
+    # The second round ("refill"): candidates aimed only at the faces that no reachable
+    # first-round candidate sees (hidden behind other tubes at the ideal standoff, or reached by
+    # no wrist pose there); from nearer or farther (still inside the camera's 0.30-0.80 m depth
+    # band) and at steeper tilts, a view often fits between the tubes or suits the arm better.
+    # 400 (as many as the first round) raise the demo frame's reachable ceiling 91.6 -> 94.7 %
+    # for ~3 s of reachability and visibility (36 k poses, mostly dropped without IK).
+    refill_samples: int = Field(
+        default=400,
+        ge=0,
+        le=20000,
+        description="Surface samples of the second round, on faces the first round leaves "
+        "unseen (0: no second round).",
+    )
+    # 0.31-0.65 m at the 0.5 m ideal standoff: inside the 0.30-0.80 m depth band; the near ones
+    # bring the far end of the part into the arm's reach, the far ones see past other tubes.
+    refill_standoff_scales: tuple[float, ...] = Field(
+        default=(0.62, 0.8, 1.0, 1.3),
+        min_length=1,
+        description="Standoffs of the second round as fractions of the ideal standoff.",
+    )
+    # up to 45 deg: steeper than the first round (faces turned away from the robot are seen
+    # obliquely) yet inside the 50 deg incidence limit of the visibility test.
+    refill_tilts_rad: tuple[float, ...] = Field(
+        default=(0.0, math.radians(25.0), math.radians(45.0)),
+        min_length=1,
+        description="Tilts of the second round, rad, each in [0, pi/2) (its azimuths: "
+        "n_tilt_azimuths; its rolls: rolls_rad).",
+    )
 
     @model_validator(mode="after")
     def _tilts_in_range(self) -> CandidateOptionsModel:
-        if any(not 0.0 <= t < math.pi / 2 for t in self.tilts_rad):
-            raise ValueError(f"tilts_rad {list(self.tilts_rad)}: each must be in [0, pi/2)")
+        for name in ("tilts_rad", "refill_tilts_rad"):
+            tilts = getattr(self, name)
+            if any(not 0.0 <= t < math.pi / 2 for t in tilts):
+                raise ValueError(f"{name} {list(tilts)}: each must be in [0, pi/2)")
+        if any(s <= 0 for s in self.refill_standoff_scales):
+            raise ValueError(
+                f"refill_standoff_scales {list(self.refill_standoff_scales)}: each must be > 0"
+            )
         return self
 
 
@@ -156,8 +190,10 @@ class CoverageOptionsModel(Frozen):
     visibility: VisibilityOptionsModel = Field(
         default_factory=VisibilityOptionsModel, description="Visibility test."
     )
+    # Issue 15's target (the paper saw 85 %); with the refill round the demo frame's reachable
+    # candidates reach 94.7 %, so 92 % at mean emissivity 0.82 is attainable.
     target_coverage: float = Field(
-        default=0.85, gt=0, le=1, description="Area fraction to cover (paper: 0.85)."
+        default=0.92, gt=0, le=1, description="Area fraction to cover (paper: 0.85)."
     )
     target_mean_emissivity: float = Field(
         default=0.82,

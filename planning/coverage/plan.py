@@ -10,7 +10,7 @@ import numpy as np
 import scipy.sparse as sp
 import trimesh
 
-from api_schemas.coverage import CoverageOptionsModel
+from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel
 from planning.camera import Camera, camera_from_schema
 from planning.cell import Cell
 from planning.coverage.greedy import GreedyResult, emission_greedy, emission_map
@@ -32,7 +32,14 @@ from planning.viewpoints.reachability import ReachabilityReport, filter_reachabl
 from planning.visibility import OcclusionScene, Visibility, compute_visibility
 from planning.visibility.culling import PointClusters
 
-__all__ = ["cell_occluders", "effective_goal", "face_patches", "map_quality", "plan_coverage"]
+__all__ = [
+    "cell_occluders",
+    "effective_goal",
+    "face_patches",
+    "map_quality",
+    "plan_coverage",
+    "refill_candidates",
+]
 
 Progress = Callable[[str, float, str], None]
 
@@ -126,6 +133,88 @@ def _improve(
     return tuple(sel), tc, name, lb
 
 
+def _reachable_visibility(
+    mesh: trimesh.Trimesh,
+    cands: CandidateSet,
+    cell: Cell,
+    scene: OcclusionScene,
+    camera: Camera,
+    emissivity: EmissivityModel,
+    options: CoverageOptionsModel,
+    progress: Progress | None,
+    secs: dict[str, float],
+) -> tuple[CandidateSet, list[list[np.ndarray]], ReachabilityReport, Visibility]:
+    """The reachable candidates of ``cands`` and their visibility (times added to ``secs``)."""
+    t = time.perf_counter()
+    kept, branches, reach = filter_reachable(cands, cell, scene, progress)
+    secs["reachability"] = secs.get("reachability", 0.0) + time.perf_counter() - t
+    t = time.perf_counter()
+    vis = compute_visibility(
+        mesh, kept.poses, camera, emissivity, options=options.visibility, scene=scene
+    )
+    secs["visibility"] = secs.get("visibility", 0.0) + time.perf_counter() - t
+    return kept, branches, reach, vis
+
+
+def refill_candidates(
+    mesh: trimesh.Trimesh,
+    camera: Camera,
+    options: CandidateOptionsModel,
+    unseen: np.ndarray,
+    seed: int,
+) -> CandidateSet:
+    """The second round: ``options.refill_samples`` samples on the ``unseen`` (F,) bool faces,
+    each viewed at every ``refill_standoff_scales`` x ``refill_tilts_rad`` (x azimuths, rolls)."""
+    rounds = []
+    for k, scale in enumerate(options.refill_standoff_scales):
+        o = options.model_copy(
+            update={
+                "n_samples": options.refill_samples,
+                "tilts_rad": options.refill_tilts_rad,
+                "standoff_scale": scale,
+            }
+        )
+        c = generate_candidates(mesh, camera, o, seed=seed, face_mask=unseen)
+        rounds.append((c, k * options.refill_samples))
+    return CandidateSet(
+        np.concatenate([c.poses for c, _ in rounds]),
+        np.concatenate([c.targets for c, _ in rounds]),
+        np.concatenate([c.target_faces for c, _ in rounds]),
+        np.concatenate([c.sample_index + off for c, off in rounds]),
+    )
+
+
+def _merged(
+    a: tuple[CandidateSet, list[list[np.ndarray]], ReachabilityReport, Visibility],
+    b: tuple[CandidateSet, list[list[np.ndarray]], ReachabilityReport, Visibility],
+) -> tuple[CandidateSet, list[list[np.ndarray]], ReachabilityReport, Visibility]:
+    """Both rounds as one candidate set (the second round's columns after the first's)."""
+    (ka, ba, ra, va), (kb, bb, rb, vb) = a, b
+    off = int(ka.sample_index.max(initial=-1)) + 1
+    kept = CandidateSet(
+        np.concatenate([ka.poses, kb.poses]),
+        np.concatenate([ka.targets, kb.targets]),
+        np.concatenate([ka.target_faces, kb.target_faces]),
+        np.concatenate([ka.sample_index, kb.sample_index + off]),
+    )
+    reach = ReachabilityReport(
+        n_generated=ra.n_generated + rb.n_generated,
+        n_kept=ra.n_kept + rb.n_kept,
+        dropped={k: ra.dropped.get(k, 0) + rb.dropped.get(k, 0) for k in ra.dropped | rb.dropped},
+        n_ik_branches=ra.n_ik_branches + rb.n_ik_branches,
+        seconds=ra.seconds + rb.seconds,
+    )
+    vis = Visibility(
+        sp.hstack([va.emissivity, vb.emissivity], format="csc"),
+        sp.hstack([va.incidence_rad, vb.incidence_rad], format="csc"),
+        va.n_rays + vb.n_rays,
+        va.ray_seconds + vb.ray_seconds,
+        va.seconds + vb.seconds,
+        {k: va.counts.get(k, 0) + vb.counts.get(k, 0) for k in va.counts | vb.counts},
+    )
+    return kept, ba + bb, reach, vis
+
+
 def _candidate_visibility(
     mesh: trimesh.Trimesh,
     cell: Cell,
@@ -135,27 +224,35 @@ def _candidate_visibility(
     progress: Progress | None,
     secs: dict[str, float],
 ) -> tuple[CandidateSet, list[list[np.ndarray]], ReachabilityReport, Visibility, np.ndarray]:
-    """Candidates -> reachability -> visibility; also the indices of the useful candidates."""
+    """Candidates -> reachability -> visibility (and the refill round on the faces the first
+    round leaves unseen); also the indices of the useful candidates."""
     report = progress or (lambda stage, frac, msg: None)
     t = time.perf_counter()
     scene = OcclusionScene(mesh, cell_occluders(cell) if options.cell_occluders else ())
-    cands = generate_candidates(mesh, camera, options.candidates, seed=options.seed)
+    copts = options.candidates
+    cands = generate_candidates(mesh, camera, copts, seed=options.seed)
     report("candidates", 1.0, f"{len(cands)} candidate poses")
     secs["candidates"] = time.perf_counter() - t
-    t = time.perf_counter()
-    kept, branches, reach = filter_reachable(cands, cell, scene, progress)
-    secs["reachability"] = time.perf_counter() - t
+    first = _reachable_visibility(
+        mesh, cands, cell, scene, camera, emissivity, options, progress, secs
+    )
+    kept, branches, reach, vis = first
+    unseen = np.diff(vis.emissivity.tocsr().indptr) == 0
+    if copts.refill_samples > 0 and unseen.any():
+        t = time.perf_counter()
+        more = refill_candidates(mesh, camera, copts, unseen, options.seed + 1)
+        secs["candidates"] += time.perf_counter() - t
+        report("candidates", 1.0, f"{len(more)} refill poses on {int(unseen.sum())} unseen faces")
+        second = _reachable_visibility(
+            mesh, more, cell, scene, camera, emissivity, options, progress, secs
+        )
+        kept, branches, reach, vis = _merged(first, second)
     if len(kept) == 0:
         raise CoverageError(
-            f"no reachable candidate: of {len(cands)} poses, dropped {reach.dropped}; move the "
-            "part (placement) or change the camera standoff / tilts"
+            f"no reachable candidate: of {reach.n_generated} poses, dropped {reach.dropped}; "
+            "move the part (placement) or change the camera standoff / tilts"
         )
-    report("visibility", 0.0, f"{len(kept)} reachable poses")
-    t = time.perf_counter()
-    vis = compute_visibility(
-        mesh, kept.poses, camera, emissivity, options=options.visibility, scene=scene
-    )
-    secs["visibility"] = time.perf_counter() - t
+    report("visibility", 1.0, f"{len(kept)} reachable poses")
     useful = np.flatnonzero(np.diff(vis.emissivity.indptr) > 0)
     if len(useful) == 0:
         raise CoverageError("no reachable candidate sees any face inside the depth band")
@@ -279,23 +376,25 @@ def plan_coverage(
     return _result(ev, sel, secs)
 
 
+def _viewpoint(ev: _Evaluated, j: int) -> Viewpoint:
+    """The viewpoint of column ``j`` of ``ev.E``."""
+    E, c = ev.E, int(ev.useful[j])
+    lo, hi = E.indptr[j], E.indptr[j + 1]
+    return Viewpoint(
+        pose=ev.kept.poses[c].copy(),
+        q=np.asarray(ev.branches[c][0]),
+        q_branches=tuple(np.asarray(b) for b in ev.branches[c]),
+        target_point=ev.kept.targets[c].copy(),
+        seen_faces=E.indices[lo:hi].copy(),
+        emissivity=E.data[lo:hi].copy(),
+        candidate_index=c,
+    )
+
+
 def _result(ev: _Evaluated, sel: _Selection, secs: dict[str, float]) -> CoverageResult:
     E, w = ev.E, ev.w
-    vps = []
-    for j in sel.selected:
-        c = int(ev.useful[j])
-        lo, hi = E.indptr[j], E.indptr[j + 1]
-        vps.append(
-            Viewpoint(
-                pose=ev.kept.poses[c].copy(),
-                q=np.asarray(ev.branches[c][0]),
-                q_branches=tuple(np.asarray(b) for b in ev.branches[c]),
-                target_point=ev.kept.targets[c].copy(),
-                seen_faces=E.indices[lo:hi].copy(),
-                emissivity=E.data[lo:hi].copy(),
-                candidate_index=c,
-            )
-        )
+    vps = [_viewpoint(ev, j) for j in sel.selected]
+    greedy_vps = tuple(_viewpoint(ev, j) for j in sel.greedy.selected)
     best, arg = emission_map(E, sel.selected)
     pos = {j: k for k, j in enumerate(sel.selected)}
     face_vp = np.array([pos.get(int(a), -1) for a in arg], dtype=np.int64)
@@ -326,4 +425,4 @@ def _result(ev: _Evaluated, sel: _Selection, secs: dict[str, float]) -> Coverage
     )
     lb = sel.lower_bound
     gap = (len(sel.selected) - lb) / lb if lb > 0 else 0.0
-    return CoverageResult(tuple(vps), best, face_vp, cov, mean, stats, lb, gap)
+    return CoverageResult(tuple(vps), best, face_vp, cov, mean, stats, lb, gap, greedy_vps)

@@ -105,6 +105,9 @@ class CoverageResult:
     face_best_emissivity (F,) float64 (0 = unseen); face_best_viewpoint (F,) int64 index into
     ``viewpoints`` (-1 unseen); area_coverage fraction of the part area seen; mean_emissivity
     area-weighted over seen faces; lower_bound LP bound on the number of views; gap relative.
+    ``greedy_viewpoints`` are the plain-greedy baseline's views (selection order) on the same
+    candidates, for the side-by-side comparison (``planning.pipeline.plan_baseline``); they
+    are not part of the API form (``stats`` carries their count and quality).
     """
 
     viewpoints: tuple[Viewpoint, ...]
@@ -115,6 +118,7 @@ class CoverageResult:
     stats: CoverageStats
     lower_bound: float
     gap: float
+    greedy_viewpoints: tuple[Viewpoint, ...] = ()
 
     def to_schema(self, include_faces: bool = True) -> CoverageResultModel:
         """The API model; per-face arrays omitted for huge meshes or when not wanted.

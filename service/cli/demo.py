@@ -34,6 +34,8 @@ def _summary(console: Console, result: object) -> None:
     t.add_row("  of which dwell", f"{mot.dwell_time_s:.1f} s", "")
     t.add_row("planning wall time", f"{plan.seconds['total']:.1f} s", "")
     console.print(t)
+    if result.baseline is not None:
+        _baseline_table(console, result)
     w = Table(
         title="Table 2, wall in mm: model-based = the digital twin's thermograms (3-D FE at "
         "the locations) mapped onto the mesh; blind = the 1-D FE check"
@@ -88,6 +90,22 @@ def _summary(console: Console, result: object) -> None:
     console.print("Files:")
     for f in result.files:
         console.print(f"  {f}")
+
+
+def _baseline_table(console: Console, result: object) -> None:
+    from service.demo import DemoResult
+
+    assert isinstance(result, DemoResult) and result.baseline is not None
+    cov, mot, b = result.plan.coverage, result.plan.motion, result.baseline
+    t = Table(title="Ours against plain greedy + nearest neighbour (same candidates)")
+    for col, right in (("figure", False), ("thermoplan", True), ("greedy + NN", True)):
+        t.add_column(col, justify="right" if right else "left")
+    t.add_row("views", str(len(cov.viewpoints)), str(b.viewpoints))
+    t.add_row("area coverage", f"{cov.area_coverage:.1%}", f"{b.area_coverage:.1%}")
+    t.add_row("mean emissivity", f"{cov.mean_emissivity:.3f}", f"{b.mean_emissivity:.3f}")
+    t.add_row("motion", f"{mot.motion_time_s:.1f} s", f"{b.motion_time_s:.1f} s")
+    t.add_row("cycle time", f"{mot.cycle_time_s:.1f} s", f"{b.cycle_time_s:.1f} s")
+    console.print(t)
 
 
 def register(app: typer.Typer) -> None:

@@ -174,6 +174,37 @@ def _table2_block(table2: Sequence[Mapping[str, Any]]) -> TableBlock:
     )
 
 
+def _baseline_block(s: Mapping[str, Any]) -> tuple[TableBlock, ...]:
+    """Ours beside the plain greedy + nearest-neighbour plan (summary.json's ``baseline``)."""
+    b = s.get("baseline")
+    if b is None:
+        return ()
+    rows = tuple(
+        (label, s[key], b[key])
+        for label, key in (
+            ("views", "viewpoints"),
+            ("area coverage (%)", "area_coverage"),
+            ("mean emissivity (seen area)", "mean_emissivity"),
+            ("cycle: motion (s)", "motion_time_s"),
+            ("cycle time (s)", "cycle_time_s"),
+        )
+    )
+    rows = tuple(
+        (label, 100 * o, 100 * g) if label.endswith("(%)") else (label, o, g)
+        for label, o, g in rows
+    )
+    return (
+        TableBlock(
+            ("figure", "thermoplan", "plain greedy + nearest neighbour"),
+            rows,
+            caption="Ours against the plain greedy selection (no set-cover improvement) "
+            "visited in nearest-neighbour order (no 2-opt/Or-opt, no pose refinement), "
+            "on the same candidates",
+            float_format="{:.4g}",
+        ),
+    )
+
+
 def _report(s: Mapping[str, Any], pngs: Mapping[str, bytes], notes: str) -> Report:
     def pct(v: float | None) -> str | None:
         return None if v is None else f"{v:.1%}"
@@ -191,6 +222,7 @@ def _report(s: Mapping[str, Any], pngs: Mapping[str, bytes], notes: str) -> Repo
         ],
         caption="The paper's figures beside ours",
     )
+    baseline = _baseline_block(s)
     captions = {
         "fig7": "Emissivity coverage map on the frame (cf. the paper's Fig. 7): best directional "
         "emissivity per face over the selected views; red faces are seen by no view.",
@@ -212,7 +244,7 @@ def _report(s: Mapping[str, Any], pngs: Mapping[str, bytes], notes: str) -> Repo
         subtitle=f"KUKA KR 16-2, {s['viewpoints']} views, area coverage "
         f"{s['area_coverage']:.1%}, mean emissivity {s['mean_emissivity']:.3f}",
         sections=(
-            Section("Summary", (overview,)),
+            Section("Summary", (overview, *baseline)),
             Section("Wall thickness", (_table2_block(s["table2"]),)),
             Section("Figures", figures),
             Section("Method notes", (TextBlock(notes),)),

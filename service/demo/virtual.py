@@ -30,7 +30,7 @@ from api_schemas.twin import TwinOptionsModel
 from planning.camera import Camera
 from planning.export.trajectory import trajectory_csv
 from planning.parts import Delamination, Part, bicycle_frame, defect_faces, thermal_thickness_m
-from planning.pipeline import InspectionPlan, plan_inspection
+from planning.pipeline import BaselinePlan, InspectionPlan, plan_baseline, plan_inspection
 from service.demo.design import PAPER_TIME_PER_VIEW_S, DesignedSequence, design_sequence
 from service.demo.execution import Executed, execute_on_simulator
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
@@ -72,6 +72,7 @@ class DemoResult:
     inspection: VirtualInspection | None = None
     execution: Executed | None = None
     sequence: DesignedSequence | None = None
+    baseline: BaselinePlan | None = None  # plain greedy + nearest neighbour, same candidates
 
 
 def simulate_tube_patch(
@@ -265,6 +266,8 @@ def run_demo(
         options=options,
         progress=lambda s, f, m: report(s, 0.08 + 0.34 * f, m),
     )
+    report("baseline", 0.42, "the plain greedy + nearest-neighbour plan on the same candidates")
+    baseline = plan_baseline(plan)
     executed = None
     poses = [plan.coverage.viewpoints[k].pose for k in plan.motion.order]
     if execute:
@@ -301,6 +304,7 @@ def run_demo(
         "thermal": files[2].read_bytes(),
     }
     extra_summary = _inspection_summary(vi, defect)
+    extra_summary["baseline"] = baseline.summary()
     convergence = None
     if sequence is not None:
         f = sequence.femu
@@ -329,4 +333,4 @@ def run_demo(
         face_thickness_m=vi.face_thickness_m,
     )
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
-    return DemoResult(plan, tuple(rows), tuple(files), vi, executed, sequence)
+    return DemoResult(plan, tuple(rows), tuple(files), vi, executed, sequence, baseline)
