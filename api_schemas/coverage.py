@@ -332,9 +332,11 @@ class CoverageResultModel(Frozen):
 
 
 def _cheap_coverage() -> CoverageOptionsModel:
-    # A fifth of the candidates, no set-cover improvement: placements are compared with the
+    # A fifth of the candidates (both rounds), no set-cover improvement: placements are compared with the
     # greedy only, the chosen one is planned in full afterwards.
-    return CoverageOptionsModel(candidates=CandidateOptionsModel(n_samples=80), improve=False)
+    return CoverageOptionsModel(
+        candidates=CandidateOptionsModel(n_samples=80, refill_samples=80), improve=False
+    )
 
 
 class PlacementOptionsModel(Frozen):

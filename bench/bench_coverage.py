@@ -1,8 +1,10 @@
 """End-to-end view planning of the demo bicycle frame in the default cell.
 
-References measured or fixed in the same run: the paper's 85 % coverage and 0.82 mean
-emissivity (fixed figures), the plain emission-map greedy at the same targets and its full
-run (same candidates), the LP lower bounds (valid bound and the thresholded-cover proxy).
+References measured or fixed in the same run: the previous defaults (no refill round, 85 %
+target), the previous candidates held to the new 92 % target, the paper's 85 % coverage and
+0.82 mean emissivity (fixed figures), the plain emission-map greedy at the same targets and
+its full run (same candidates), the LP lower bounds (valid bound and the thresholded-cover
+proxy). The set-cover solvers against the OR-Library optima are in ``bench_setcover``.
 """
 
 from __future__ import annotations
@@ -10,32 +12,63 @@ from __future__ import annotations
 import statistics
 import time
 
-from api_schemas.coverage import CoverageOptionsModel
+from api_schemas.coverage import CandidateOptionsModel, CoverageOptionsModel
 from planning.camera import Camera
-from planning.cell import build_cell
+from planning.cell import Cell, build_cell
 from planning.coverage import CoverageResult, plan_coverage
-from planning.parts import bicycle_frame
+from planning.parts import Part, bicycle_frame
 from planning.robot import load_robot
 
 PAPER_COVERAGE = 0.85
 PAPER_MEAN_EMISSIVITY = 0.82
+# The defaults before the refill round and issue 15's target (2026-12-16).
+PREVIOUS = CoverageOptionsModel(
+    candidates=CandidateOptionsModel(refill_samples=0), target_coverage=0.85
+)
+
+
+def _timed(
+    part: Part, cell: Cell, options: CoverageOptionsModel, repeats: int
+) -> tuple[CoverageResult, float]:
+    times: list[float] = []
+    res: CoverageResult | None = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = plan_coverage(part, cell, Camera(), options)
+        times.append(time.perf_counter() - t0)
+    assert res is not None
+    return res, statistics.median(times)
+
+
+def _against(
+    label: str, new: CoverageResult, t_new: float, old: CoverageResult, t_old: float
+) -> list[str]:
+    n, m = len(new.viewpoints), len(old.viewpoints)
+    a, b = new.stats.achievable_coverage, old.stats.achievable_coverage
+    return [
+        f"| reachable ceiling (coverage) | {a:.4f} | {label}: {b:.4f} | {a / b:.3f} |",
+        f"| area coverage | {new.area_coverage:.4f} | {label}: {old.area_coverage:.4f} | "
+        f"{new.area_coverage / old.area_coverage:.3f} |",
+        f"| mean emissivity | {new.mean_emissivity:.4f} | {label}: {old.mean_emissivity:.4f} | "
+        f"{new.mean_emissivity / old.mean_emissivity:.3f} |",
+        f"| views | {n} | {label}: {m} | {n / max(m, 1):.3f} |",
+        f"| plan_coverage wall time (s) | {t_new:.1f} | {label}: {t_old:.1f} | {t_new / t_old:.2f} |",
+    ]
 
 
 def run() -> str:
     part = bicycle_frame()
     cell = build_cell(load_robot("kr16_2"), part)
-    times: list[float] = []
-    res: CoverageResult | None = None
-    for _ in range(2):  # two repeats: one run is 15-50 s on a shared 2-core machine
-        t0 = time.perf_counter()
-        res = plan_coverage(part, cell, Camera(), CoverageOptionsModel())
-        times.append(time.perf_counter() - t0)
-    assert res is not None
+    # two repeats: one run is 15-50 s on a shared 2-core machine
+    res, t = _timed(part, cell, CoverageOptionsModel(), 2)
+    old, t_old = _timed(part, cell, PREVIOUS, 2)
+    old92, t_old92 = _timed(part, cell, PREVIOUS.model_copy(update={"target_coverage": 0.92}), 1)
     s = res.stats
-    t = statistics.median(times)
     n = len(res.viewpoints)
     rows = [
-        f"| plan_coverage wall time (s), median of {len(times)} | {t:.1f} | target 60 s | {t / 60:.2f} |",
+        f"| plan_coverage wall time (s), median of 2 | {t:.1f} | target 60 s | {t / 60:.2f} |",
+        *_against("previous defaults", res, t, old, t_old),
+        *_against("previous candidates, 92 % target", res, t, old92, t_old92),
         f"| area coverage | {res.area_coverage:.3f} | paper 0.85 | {res.area_coverage / PAPER_COVERAGE:.3f} |",
         f"| mean emissivity (seen faces) | {res.mean_emissivity:.4f} | paper 0.82 | "
         f"{res.mean_emissivity / PAPER_MEAN_EMISSIVITY:.3f} |",
@@ -55,10 +88,11 @@ def run() -> str:
         [
             "## View planning (coverage), demo bicycle frame, default cell",
             "",
-            f"{s.n_faces} faces; {s.n_candidates_generated} candidates, {s.n_candidates_reachable} "
-            f"reachable (dropped {s.dropped}); {s.n_rays} rays; effective targets coverage "
-            f"{s.target_coverage_effective:.3f}, mean {s.target_mean_emissivity_effective:.4f} "
-            f"(greedy stop: {s.greedy_stop_reason}). Stages (last run): {secs}.",
+            f"{s.n_faces} faces; {s.n_candidates_generated} candidates (both rounds), "
+            f"{s.n_candidates_reachable} reachable (dropped {s.dropped}); {s.n_rays} rays; "
+            f"effective targets coverage {s.target_coverage_effective:.3f}, mean "
+            f"{s.target_mean_emissivity_effective:.4f} (greedy stop: {s.greedy_stop_reason}). "
+            f"Stages (last run): {secs}.",
             "",
             "| figure | value | reference | ratio |",
             "|---|---|---|---|",

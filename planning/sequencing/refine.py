@@ -276,6 +276,48 @@ def _check_inputs(poses, targets, sequence: SequenceResult, home: np.ndarray):
     return P, t
 
 
+def _sweep(ref: _Refiner, max_sweeps: int) -> int:
+    """Refine the viewpoints in tour order until none moves; returns the sweeps made."""
+    sweeps = 0
+    # don't-look bits: a viewpoint's cost depends only on its two tour neighbours, so after a
+    # visit it is revisited only when one of them moved
+    dirty = np.ones(len(ref.order), dtype=bool)
+    while dirty.any() and sweeps < max_sweeps:
+        sweeps += 1
+        for k in range(len(ref.order)):
+            if not dirty[k]:
+                continue
+            dirty[k] = False
+            if ref.refine_one(k):
+                dirty[max(k - 1, 0)] = dirty[min(k + 1, len(ref.order) - 1)] = True
+                dirty[k] = False
+    return sweeps
+
+
+def _branch_layers(
+    ref: _Refiner,
+    new_poses: list[np.ndarray],
+    ik: IkFn,
+    branches: Sequence[Sequence[np.ndarray]] | None,
+) -> list[list[np.ndarray]]:
+    """Per visit (tour order) the branches to choose among at the final poses.
+
+    The exact branch choice for the final poses and the fixed order is never worse: the
+    current configurations are among the candidates.
+    """
+    layers_q = []
+    for k, i in enumerate(ref.order):
+        if branches is not None and not np.any(ref.u[i] != 0.0):
+            sols = [np.asarray(s, dtype=np.float64) for s in branches[i]]
+        else:
+            sols = [np.asarray(s, dtype=np.float64) for s in ik(new_poses[i])]
+            ref.ik_calls += 1
+        if not any(np.array_equal(s, ref.q[k]) for s in sols):
+            sols.append(ref.q[k])
+        layers_q.append(sols)
+    return layers_q
+
+
 def refine_viewpoints(
     poses: Sequence[np.ndarray],
     target_points: np.ndarray,
@@ -328,32 +370,9 @@ def refine_viewpoints(
         )
     ref = _Refiner(P, targets, sequence, h, limits, ik, keeps_coverage, opts)
     before = _tour_cost(h, ref.q, ref.v, ref.a)
-    sweeps = 0
-    # don't-look bits: a viewpoint's cost depends only on its two tour neighbours, so after a
-    # visit it is revisited only when one of them moved
-    dirty = np.ones(len(ref.order), dtype=bool)
-    while dirty.any() and sweeps < opts.max_sweeps:
-        sweeps += 1
-        for k in range(len(ref.order)):
-            if not dirty[k]:
-                continue
-            dirty[k] = False
-            if ref.refine_one(k):
-                dirty[max(k - 1, 0)] = dirty[min(k + 1, len(ref.order) - 1)] = True
-                dirty[k] = False
+    sweeps = _sweep(ref, opts.max_sweeps)
     new_poses = [ref.pose(i, ref.u[i]) for i in range(len(P))]
-    # the exact branch choice for the final poses and the fixed order (never worse: the
-    # current configurations are among the candidates)
-    layers_q = []
-    for k, i in enumerate(ref.order):
-        if branches is not None and not np.any(ref.u[i] != 0.0):
-            sols = [np.asarray(s, dtype=np.float64) for s in branches[i]]
-        else:
-            sols = [np.asarray(s, dtype=np.float64) for s in ik(new_poses[i])]
-            ref.ik_calls += 1
-        if not any(np.array_equal(s, ref.q[k]) for s in sols):
-            sols.append(ref.q[k])
-        layers_q.append(sols)
+    layers_q = _branch_layers(ref, new_poses, ik, branches)
     seq = _final_sequence(h, ref, layers_q, sequence.method, t0)
     return RefineResult(
         poses=tuple(new_poses),

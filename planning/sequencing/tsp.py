@@ -196,6 +196,30 @@ def _ils(
     return tour, done, "kick_budget"
 
 
+def _start_tour(
+    initial_tour: np.ndarray | tuple[int, ...] | None, n: int, closed: bool
+) -> np.ndarray | None:
+    """The checked (n,) start permutation (with the free-end node of an open path), or None."""
+    if initial_tour is None:
+        return None
+    start = np.asarray(initial_tour, dtype=np.int64)
+    if sorted(start.tolist()) != list(range(n)):
+        raise SequencingError(f"initial_tour: must be a permutation of 0..{n - 1}")
+    if not closed:
+        start = np.append(start, n)  # the free-end dummy node closes the path
+    return start
+
+
+def _padded(D: np.ndarray, closed: bool) -> np.ndarray:
+    """D, or for an open path D with an extra node at distance 0 from every node."""
+    if closed:
+        return D
+    n = D.shape[0]
+    work = np.zeros((n + 1, n + 1))
+    work[:n, :n] = D
+    return work
+
+
 def solve_tsp(
     D_or_coords: np.ndarray,
     *,
@@ -242,10 +266,7 @@ def solve_tsp(
     n = D.shape[0]
     if n == 0:
         raise SequencingError("D_or_coords: at least one node is required")
-    work = D
-    if not closed:
-        work = np.zeros((n + 1, n + 1))
-        work[:n, :n] = D
+    work = _padded(D, closed)
     m = work.shape[0]
     kicks, stopped, method, optimal = 0, "exact", "held_karp", True
     if m <= 3:
@@ -255,13 +276,7 @@ def solve_tsp(
         raw = np.asarray(held_karp(work)[1])
     else:
         work = np.ascontiguousarray(work)
-        start = None
-        if initial_tour is not None:
-            start = np.asarray(initial_tour, dtype=np.int64)
-            if sorted(start.tolist()) != list(range(n)):
-                raise SequencingError(f"initial_tour: must be a permutation of 0..{n - 1}")
-            if not closed:
-                start = np.append(start, n)  # the free-end dummy node closes the path
+        start = _start_tour(initial_tour, n, closed)
         raw, kicks, stopped = _ils(work, opts, seed, t_start + time_limit_s, start)
         method, optimal = "ils", False
     if not closed:

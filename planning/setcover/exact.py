@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import Bounds, LinearConstraint, linprog, milp
+from scipy.optimize import Bounds, LinearConstraint, OptimizeResult, linprog, milp
 
 from planning.errors import CoverageError
 from planning.setcover.problem import (
@@ -78,6 +78,25 @@ def lp_lower_bound(
     return float(res.fun)
 
 
+def _outcome(
+    problem: SetCoverProblem, res: OptimizeResult, n: int, warm_start: SetCoverSolution | None
+) -> tuple[list[int], str, str]:
+    """(selected sets, status, solver name) from HiGHS' answer and the fallback incumbent."""
+    selected: list[int] = []
+    status = "incomplete"
+    if res.x is not None:
+        selected = [int(j) for j in np.flatnonzero(res.x[:n] > 0.5)]
+        status = "optimal" if res.status == 0 else "time_limit"
+    elif res.status not in (0, 1):
+        raise CoverageError(f"HiGHS failed on the set-cover MILP: {res.message}")
+    found_cost = float(problem.costs[selected].sum()) if res.x is not None else math.inf
+    solver = "milp"
+    if warm_start is not None and warm_start.meets_target and warm_start.cost < found_cost:
+        selected, solver = list(warm_start.selected), "milp(warm_start)"
+        status = "time_limit" if status != "optimal" else "optimal"
+    return selected, status, solver
+
+
 def exact_cover(
     A: object,
     costs: np.ndarray | None = None,
@@ -131,18 +150,7 @@ def exact_cover(
         float(dual) if dual is not None and np.isfinite(dual) else 0.0,
         warm_start.lower_bound if warm_start is not None else 0.0,
     )
-    selected: list[int] = []
-    status = "incomplete"
-    if res.x is not None:
-        selected = [int(j) for j in np.flatnonzero(res.x[:n] > 0.5)]
-        status = "optimal" if res.status == 0 else "time_limit"
-    elif res.status not in (0, 1):
-        raise CoverageError(f"HiGHS failed on the set-cover MILP: {res.message}")
-    found_cost = float(problem.costs[selected].sum()) if res.x is not None else math.inf
-    solver = "milp"
-    if warm_start is not None and warm_start.meets_target and warm_start.cost < found_cost:
-        selected, solver = list(warm_start.selected), "milp(warm_start)"
-        status = "time_limit" if status != "optimal" else "optimal"
+    selected, status, solver = _outcome(problem, res, n, warm_start)
     return make_solution(
         problem,
         selected,

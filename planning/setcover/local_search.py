@@ -177,6 +177,28 @@ def _initial(solution: SetCoverSolution | Sequence[int]) -> tuple[list[int], flo
     return [int(j) for j in solution], 0.0
 
 
+def _kicked(
+    problem: SetCoverProblem,
+    w: np.ndarray,
+    need: float,
+    best: np.ndarray,
+    rng: np.random.Generator,
+    kick_fraction: float,
+) -> _Cover | None:
+    """``best`` with a seeded random ``kick_fraction`` of its sets removed and the cover
+    repaired by the greedy rule without them; None when they cannot be replaced."""
+    state = _Cover(problem, w, need, best)
+    kick = rng.choice(best, size=max(1, math.ceil(kick_fraction * len(best))), replace=False)
+    for j in kick:
+        state.remove(int(j))
+    allowed = np.ones(problem.n_sets, dtype=bool)
+    allowed[kick] = False
+    covered = state.cnt > 0
+    for j in greedy_select(problem, w, covered.copy(), need - state.covered, allowed=allowed):
+        state.add(j)
+    return None if state.covered < need - state.tol else state
+
+
 def local_search(
     A: object,
     solution: SetCoverSolution | Sequence[int],
@@ -245,20 +267,12 @@ def local_search(
     for _ in range(max_rounds):
         if time.perf_counter() >= deadline:
             break
-        state = _Cover(problem, w, need, best)
-        kick = rng.choice(best, size=max(1, math.ceil(kick_fraction * len(best))), replace=False)
-        for j in kick:
-            state.remove(int(j))
-        allowed = np.ones(problem.n_sets, dtype=bool)
-        allowed[kick] = False
-        covered = state.cnt > 0
-        for j in greedy_select(problem, w, covered.copy(), need - state.covered, allowed=allowed):
-            state.add(j)
-        if state.covered < need - state.tol:
+        kicked = _kicked(problem, w, need, best, rng, kick_fraction)
+        if kicked is None:
             continue  # the kicked sets were indispensable; try another kick
-        state.improve(rng, deadline)
-        if state.cost < best_cost * (1 - IMPROVE_RTOL):
-            best, best_cost = np.flatnonzero(state.sel), state.cost
+        kicked.improve(rng, deadline)
+        if kicked.cost < best_cost * (1 - IMPROVE_RTOL):
+            best, best_cost = np.flatnonzero(kicked.sel), kicked.cost
     base = solution.solver if isinstance(solution, SetCoverSolution) else "given"
     return make_solution(
         problem,

@@ -137,7 +137,9 @@ def quick_plan_options() -> InspectionOptionsModel:
     """Planning settings of ``--quick`` (tests): few candidates, at most 12 views, no local
     improvement or refinement; seconds instead of minutes, lower coverage."""
     cov = CoverageOptionsModel(
-        candidates=CandidateOptionsModel(n_samples=300, tilts_rad=(0.0,), rolls_rad=(0.0,)),
+        candidates=CandidateOptionsModel(
+            n_samples=300, tilts_rad=(0.0,), rolls_rad=(0.0,), refill_samples=0
+        ),
         max_viewpoints=12,
         improve=False,
     )

@@ -15,7 +15,7 @@ from planning.coverage import (
     threshold_matrix,
 )
 from planning.coverage.improve import dominant_columns, patch_matrix
-from planning.coverage.refine import prune, quality_of, repair
+from planning.coverage.refine import meets, prune, quality_of, repair
 
 
 def _objective(E: np.ndarray, w: np.ndarray, sel: tuple[int, ...]) -> float:
@@ -136,3 +136,36 @@ def test_prune_result_is_minimal_by_direct_recomputation(seed: int) -> None:
     assert meets_goal(Es, w, sel, goal)
     for j in sel:  # no single view can go any more
         assert not meets_goal(Es, w, [k for k in sel if k != j], goal)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_final_selection_against_the_exhaustive_minimum(seed: int) -> None:
+    # the whole selection stage (greedy, thresholded HiGHS cover, repair, prune) on instances
+    # small enough to enumerate every subset: the LP bound <= the true minimum <= ours <= the
+    # plain greedy, and ours meets both real targets
+    from api_schemas.coverage import CoverageOptionsModel
+    from planning.coverage import CoverSolvers
+    from planning.coverage.plan import _greedy_baseline, _improve
+
+    rng = np.random.default_rng(100 + seed)
+    n, m = 18, 11
+    E = rng.uniform(0.5, 0.85, (n, m)) * (rng.random((n, m)) < 0.3)
+    E[np.arange(n), rng.integers(0, m, n)] = rng.uniform(0.5, 0.85, n)  # every face seeable
+    w = rng.random(n) + 0.1
+    Es = sp.csc_matrix(E)
+    opts = CoverageOptionsModel(
+        target_coverage=0.9, target_mean_emissivity=0.7, min_gain_fraction=0.0
+    )
+    _, baseline, goal = _greedy_baseline(Es, w, opts)
+    minimum = next(
+        k
+        for k in range(1, m + 1)
+        if any(
+            meets(quality_of(Es, w, E[:, list(s)].max(axis=1)), goal)
+            for s in itertools.combinations(range(m), k)
+        )
+    )
+    sel, _, _, lb = _improve(Es, w, np.arange(n), baseline, goal, opts, CoverSolvers.default())
+    assert meets(quality_of(Es, w, E[:, list(sel)].max(axis=1)), goal)
+    assert lb <= minimum + 1e-9
+    assert minimum == len(sel) <= len(baseline.selected)  # optimal on these instances

@@ -75,7 +75,10 @@ def test_place_part_prefers_the_reachable_placement() -> None:
     base = np.eye(4)
     base[:3, 3] = [0.6, 0.0, 0.3]
     cheap = CoverageOptionsModel(
-        candidates=CandidateOptionsModel(n_samples=30, tilts_rad=(0.0,), rolls_rad=(0.0,)),
+        # no refill round: its near standoffs would bring the far placement into reach too
+        candidates=CandidateOptionsModel(
+            n_samples=30, tilts_rad=(0.0,), rolls_rad=(0.0,), refill_samples=0
+        ),
         improve=False,
         target_coverage=0.95,
     )

@@ -62,6 +62,29 @@ def test_summary_holds_the_figures(quick_demo: Path) -> None:
 
 
 @pytest.mark.slow
+def test_the_plain_greedy_nearest_neighbour_baseline_is_never_better(
+    quick_run: tuple[Path, DemoResult],
+) -> None:
+    out, result = quick_run
+    s = json.loads((out / "summary.json").read_text())
+    b = s["baseline"]
+    assert result.baseline is not None and b["viewpoints"] == result.baseline.viewpoints
+    # the same candidates and targets: the baseline needs at least as many views and as long
+    # a cycle, and its own figures add up
+    assert s["viewpoints"] <= b["viewpoints"]
+    assert s["cycle_time_s"] <= b["cycle_time_s"]
+    assert b["cycle_time_s"] == pytest.approx(b["motion_time_s"] + b["dwell_time_s"])
+    assert b["viewpoints_visited"] == len(result.baseline.motion.order)
+    # both meet the targets the selection was held to (the same definitions of the figures)
+    st = result.plan.coverage.stats
+    assert b["area_coverage"] >= st.target_coverage_effective - 1e-9
+    assert b["mean_emissivity"] >= st.target_mean_emissivity_effective - 1e-9
+    doc = (out / "report.html").read_text()
+    assert "plain greedy + nearest neighbour" in doc
+    assert f"<td>{b['viewpoints']}</td>" in doc
+
+
+@pytest.mark.slow
 def test_the_quick_demo_executes_inspects_and_finds_the_hidden_defect(
     quick_run: tuple[Path, DemoResult],
 ) -> None:
