@@ -236,6 +236,14 @@ class CoverageOptionsModel(Frozen):
     exact_max_nnz: int = Field(
         default=4_000_000, ge=1, description="Largest merged problem solved exactly (non-zeros)."
     )
+    # Two views replaced by one candidate while both targets hold: on the demo frame the
+    # first ~500 pairs (least contribution first) took the selection from 36 to 34 views
+    # (each view is a whole thermography dwell); ~50 ms a pair on 2 shared cores.
+    swap_max_pairs: int = Field(
+        default=800,
+        ge=0,
+        description="Pairs of selected views tried for a two-for-one swap (0: no swaps).",
+    )
     # Per MILP; keeps the whole stage under a minute.
     time_limit_s: float = Field(
         default=15.0, gt=0, description="Time limit of the MILP / local search, s."

@@ -24,6 +24,7 @@ from planning.coverage.improve import (
 )
 from planning.coverage.refine import meets, prune, quality_of, repair
 from planning.coverage.result import CoverageResult, CoverageStats, Viewpoint
+from planning.coverage.swap import swap_two_for_one
 from planning.emissivity import EmissivityModel, emissivity_from_schema
 from planning.errors import CoverageError
 from planning.parts import Part
@@ -104,7 +105,8 @@ def _improve(
     """Smallest selection meeting ``goal`` (coverage, mean emissivity) and the cover it came from.
 
     Candidates: the thresholded set cover (repaired to the real targets, then pruned) and the
-    greedy selection pruned; the smaller one that meets the goal wins (the greedy on ties).
+    greedy selection pruned; the smaller one that meets the goal wins (the greedy on ties);
+    then two-for-one swaps (``swap_two_for_one``) and a last prune.
     """
     A = threshold_matrix(E, goal[1], options.quality_rel)
     B, Wp = patch_matrix(A, w, labels, options.patch_min_fraction)
@@ -130,6 +132,10 @@ def _improve(
     if not feasible:
         return greedy.selected, tc, "emission_greedy", lb
     _, _, sel, name = min(feasible)
+    if options.swap_max_pairs > 0:
+        swapped = swap_two_for_one(E, w, sel, goal, options.swap_max_pairs)
+        if swapped.swaps:
+            sel, name = prune(E, w, list(swapped.selected), goal), f"{name}+swap"
     return tuple(sel), tc, name, lb
 
 

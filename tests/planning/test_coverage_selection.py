@@ -169,3 +169,52 @@ def test_final_selection_against_the_exhaustive_minimum(seed: int) -> None:
     assert meets(quality_of(Es, w, E[:, list(sel)].max(axis=1)), goal)
     assert lb <= minimum + 1e-9
     assert minimum == len(sel) <= len(baseline.selected)  # optimal on these instances
+
+
+def test_two_for_one_swap_where_prune_cannot_help() -> None:
+    # views 0 and 1 each see one half of the faces, view 2 sees all of them a bit worse:
+    # neither half can go (coverage), but view 2 replaces both
+    from planning.coverage.swap import swap_two_for_one
+
+    E = np.zeros((6, 4))
+    E[:3, 0] = 0.84
+    E[3:, 1] = 0.84
+    E[:, 2] = 0.83
+    E[:2, 3] = 0.85  # a decoy: better, but sees too little
+    Es, w = sp.csc_matrix(E), np.ones(6)
+    goal = (1.0, 0.83)
+    assert prune(Es, w, [0, 1], goal) == [0, 1]
+    r = swap_two_for_one(Es, w, [0, 1], goal)
+    assert r.selected == (2,) and r.swaps == 1
+    # a goal view 2 cannot meet alone (mean 0.835) keeps the pair
+    r = swap_two_for_one(Es, w, [0, 1], (1.0, 0.835))
+    assert r.selected == (0, 1) and r.swaps == 0 and r.pairs_tried == 1
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_swaps_keep_the_targets_and_end_where_brute_force_finds_no_swap(seed: int) -> None:
+    from planning.coverage.swap import swap_two_for_one
+
+    rng = np.random.default_rng(200 + seed)
+    n, m = 30, 14
+    E = rng.uniform(0.5, 0.85, (n, m)) * (rng.random((n, m)) < 0.35)
+    w = rng.random(n) + 0.1
+    Es = sp.csc_matrix(E)
+    sel = list(range(m))
+    goal = quality_of(Es, w, E[:, sel[:8]].max(axis=1))
+    goal = (goal[0] - 0.02, goal[1] - 0.01)
+    start = prune(Es, w, sel, goal)
+    assert len(start) >= 2
+    r = swap_two_for_one(Es, w, start, goal, max_pairs=1)  # the pair budget is kept
+    assert r.pairs_tried == 1 and len(r.selected) == len(start) - r.swaps
+    assert meets(quality_of(Es, w, E[:, list(r.selected)].max(axis=1)), goal)
+    full = swap_two_for_one(Es, w, start, goal)
+    assert meets(quality_of(Es, w, E[:, list(full.selected)].max(axis=1)), goal)
+    # a local optimum: no pair of the result is replaceable by any single candidate
+    for i, j in itertools.combinations(full.selected, 2):
+        rest = [s for s in full.selected if s not in (i, j)]
+        for k in range(m):
+            if k in full.selected:
+                continue
+            cols = [*rest, k]
+            assert not meets(quality_of(Es, w, E[:, cols].max(axis=1)), goal)
