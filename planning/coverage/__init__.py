@@ -1,8 +1,9 @@
 """View selection: the paper's emission-map greedy (lazy), then a thresholded set cover.
 
 ``plan_coverage(part, cell, camera, options, progress)`` (options:
-``api_schemas.coverage.CoverageOptionsModel``) chains candidates, reachability,
-visibility, greedy and improvement and returns a frozen ``CoverageResult``:
+``api_schemas.coverage.CoverageOptionsModel``) chains candidates (a first round on the whole
+surface, a refill round aimed at the faces it leaves unseen), reachability, visibility,
+greedy and improvement and returns a frozen ``CoverageResult``:
 
 1. the greedy runs to its stopping criterion (targets reached / max coverage / emission map
    converged / max views); its shortest prefix meeting the *effective* targets (the requested
@@ -10,7 +11,8 @@ visibility, greedy and improvement and returns a frozen ``CoverageResult``:
 2. a weighted partial set cover with a quality threshold (3 cm patches, merged rows, dominated
    views dropped) is solved by HiGHS (``planning.setcover.exact_cover``), repaired to the real
    targets and pruned; the pruned greedy competes; the smaller selection meeting the targets
-   wins;
+   wins; two-for-one swaps (``planning.coverage.swap``) then replace pairs of its views by
+   one candidate while both targets hold;
 3. ``lower_bound`` is a valid LP bound for the real targets (Markov bound on the emissivity,
    relaxed patches; weak), ``stats.proxy_lower_bound`` the LP bound of the thresholded cover.
 """

@@ -17,6 +17,27 @@ def harmonic(n: int) -> float:
     return float(np.sum(1.0 / np.arange(1, n + 1))) if n > 0 else 0.0
 
 
+def _initial_heap(
+    problem: SetCoverProblem,
+    weights: np.ndarray,
+    covered: np.ndarray,
+    need: float,
+    allowed: np.ndarray | None,
+    tol: float,
+) -> list[tuple[float, int]]:
+    """Heap of (cost per newly covered weight, set) over the allowed sets that cover any."""
+    heap: list[tuple[float, int]] = []
+    for j in range(problem.n_sets):
+        if allowed is not None and not allowed[j]:
+            continue
+        rows = problem.column(j)
+        gain = min(float(weights[rows][~covered[rows]].sum()), need)
+        if gain > tol:
+            heap.append((problem.costs[j] / gain, j))
+    heapq.heapify(heap)
+    return heap
+
+
 def greedy_select(
     problem: SetCoverProblem,
     weights: np.ndarray,
@@ -57,15 +78,7 @@ def greedy_select(
     """
     tol = 1e-12 * max(float(weights.sum()), 1e-300)
     costs = problem.costs
-    heap: list[tuple[float, int]] = []
-    for j in range(problem.n_sets):
-        if allowed is not None and not allowed[j]:
-            continue
-        rows = problem.column(j)
-        gain = min(float(weights[rows][~covered[rows]].sum()), need)
-        if gain > tol:
-            heap.append((costs[j] / gain, j))
-    heapq.heapify(heap)
+    heap = _initial_heap(problem, weights, covered, need, allowed, tol)
     picked: list[int] = []
     while need > tol and heap and (max_sets is None or len(picked) < max_sets):
         _, j = heapq.heappop(heap)

@@ -182,6 +182,24 @@ def _numpy_path(
     return dataclasses.replace(vis, rays=(o, d, n))
 
 
+def _kernel_params(camera: Camera, options: VisibilityOptionsModel, cos_max: float) -> np.ndarray:
+    """(9,) float64 limits in the order ``kernel.fill_rays`` reads them."""
+    tx, ty = camera.tan_half_fov
+    return np.array(
+        [
+            tx,
+            ty,
+            camera.min_standoff_m,
+            camera.max_standoff_m,
+            cos_max,
+            camera.pixel_pitch_m / camera.focal_length_m,
+            camera.max_pixel_footprint_m,
+            options.occlusion_rel_tol,
+            options.occlusion_abs_tol_m,
+        ]
+    )
+
+
 def _compiled(
     pts: np.ndarray,
     nrm: np.ndarray,
@@ -200,20 +218,7 @@ def _compiled(
 
     ps = np.ascontiguousarray(pts[clusters.order])
     ns = np.ascontiguousarray(nrm[clusters.order])
-    tx, ty = camera.tan_half_fov
-    params = np.array(
-        [
-            tx,
-            ty,
-            camera.min_standoff_m,
-            camera.max_standoff_m,
-            cos_max,
-            camera.pixel_pitch_m / camera.focal_length_m,
-            camera.max_pixel_footprint_m,
-            options.occlusion_rel_tol,
-            options.occlusion_abs_tol_m,
-        ]
-    )
+    params = _kernel_params(camera, options, cos_max)
     cones = kernel.cluster_cones(clusters.cone, options.max_incidence_rad)
     # One buffer of ~0.5 M rays (~23 MB) is filled over many poses, then cast in one call:
     # few large embree calls, and no buffer sized for the worst case of every point per pose.
@@ -249,7 +254,13 @@ def _compiled(
             kept.append((o, d_b[:n].astype(np.float64), len_b[:n].astype(np.float64)))
     counts = {"facing": n_rays, "unoccluded": n_free, "positive_emissivity": 0}
     vis = _assemble_csc(out, per_col, model, len(pts), len(poses), counts, t0)
-    vis = dataclasses.replace(vis, n_rays=n_rays, ray_seconds=ray_s)
+    return _with_rays(dataclasses.replace(vis, n_rays=n_rays, ray_seconds=ray_s), kept)
+
+
+def _with_rays(
+    vis: Visibility, kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+) -> Visibility:
+    """``vis`` with the kept (origins, directions, lengths) ray batches joined, if any."""
     if not kept:
         return vis
     o, d, ln = (np.concatenate([r[k] for r in kept]) for k in range(3))
