@@ -1,7 +1,7 @@
 """End-to-end view planning of the demo bicycle frame in the default cell.
 
-References measured or fixed in the same run: the previous defaults (no refill round, 85 %
-target), the previous candidates held to the new 92 % target, the paper's 85 % coverage and
+References measured or fixed in the same run: the previous defaults (no refill round, no
+swaps, 85 % target), the previous candidates held to the new 92 % target (with the swaps), the paper's 85 % coverage and
 0.82 mean emissivity (fixed figures), the plain emission-map greedy at the same targets and
 its full run (same candidates), the LP lower bounds (valid bound and the thresholded-cover
 proxy). The set-cover solvers against the OR-Library optima are in ``bench_setcover``.
@@ -21,9 +21,10 @@ from planning.robot import load_robot
 
 PAPER_COVERAGE = 0.85
 PAPER_MEAN_EMISSIVITY = 0.82
-# The defaults before the refill round and issue 15's target (2026-12-16).
+# The defaults before the refill round, the two-for-one swaps and issue 15's target
+# (2026-12-16).
 PREVIOUS = CoverageOptionsModel(
-    candidates=CandidateOptionsModel(refill_samples=0), target_coverage=0.85
+    candidates=CandidateOptionsModel(refill_samples=0), target_coverage=0.85, swap_max_pairs=0
 )
 
 
