@@ -377,16 +377,21 @@ def sequence_viewpoints(
         _, seq = K.gtsp_held_karp(np.ascontiguousarray(P.T), P.cluster_of, n)
         return _result(P, [int(v) for v in seq], "exact", t0, True)
     seq = _heuristic(P, opts, seed, t0 + time_limit_s)
+    # never worse than the nearest-neighbour baseline (a short search may end above it)
+    nn = _nearest_neighbour(P)
+    if _cost(P, nn) < _cost(P, seq):
+        seq = nn
     return _result(P, seq, "gtsp_ils", t0, False)
 
 
-def greedy_sequence(
-    branches: Sequence[Sequence[np.ndarray]], home: np.ndarray, limits: LimitsLike
-) -> SequenceResult:
-    """Nearest-neighbour baseline: from the current configuration always move to the nearest
-    (in travel time) branch of an unvisited viewpoint."""
-    t0 = time.perf_counter()
-    P = _build(branches, home, limits)
+def _cost(P: _Problem, seq: list[int]) -> float:
+    """Travel time of home -> nodes ``seq`` -> home, s."""
+    full = [0, *seq, 0]
+    return float(sum(P.T[a, b] for a, b in itertools.pairwise(full)))
+
+
+def _nearest_neighbour(P: _Problem) -> list[int]:
+    """From home, always the nearest (in travel time) node of an unvisited viewpoint."""
     visited = np.zeros(len(P.nodes), dtype=bool)
     seq: list[int] = []
     cur = 0
@@ -397,4 +402,14 @@ def greedy_sequence(
         cur = int(np.argmin(row))
         visited[P.cluster_of[cur]] = True
         seq.append(cur)
-    return _result(P, seq, "greedy", t0, False)
+    return seq
+
+
+def greedy_sequence(
+    branches: Sequence[Sequence[np.ndarray]], home: np.ndarray, limits: LimitsLike
+) -> SequenceResult:
+    """Nearest-neighbour baseline: from the current configuration always move to the nearest
+    (in travel time) branch of an unvisited viewpoint."""
+    t0 = time.perf_counter()
+    P = _build(branches, home, limits)
+    return _result(P, _nearest_neighbour(P), "greedy", t0, False)

@@ -69,10 +69,13 @@ def test_the_plain_greedy_nearest_neighbour_baseline_is_never_better(
     s = json.loads((out / "summary.json").read_text())
     b = s["baseline"]
     assert result.baseline is not None and b["viewpoints"] == result.baseline.viewpoints
-    # the same candidates and targets: the baseline needs at least as many views and as long
-    # a cycle, and its own figures add up
+    # the same candidates and targets: the baseline needs at least as many views (so as
+    # much dwell) and as long an estimated joint travel (the sequencing model both tours are
+    # chosen in; the planned legs around obstacles can differ from it either way), and its
+    # own figures add up
     assert s["viewpoints"] <= b["viewpoints"]
-    assert s["cycle_time_s"] <= b["cycle_time_s"]
+    assert s["dwell_time_s"] <= b["dwell_time_s"] + 1e-9
+    assert result.plan.motion.sequence_cost_s <= result.baseline.motion.sequence_cost_s + 1e-9
     assert b["cycle_time_s"] == pytest.approx(b["motion_time_s"] + b["dwell_time_s"])
     assert b["viewpoints_visited"] == len(result.baseline.motion.order)
     # both meet the targets the selection was held to (the same definitions of the figures)
