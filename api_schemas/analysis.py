@@ -141,14 +141,22 @@ class AnalysisOptionsModel(Frozen):
         "0.02: the simulated plates of pyThermoNDT fit to 1.0-1.7 %, the one with losses "
         "(example-data2) misfits by 2.6-3.2 %.",
     )
+    defect_image: Literal["log_slope", "phase"] = Field(
+        default="log_slope",
+        description="Image the defect rule scores (thermal.defects): 'log_slope' (default), "
+        "d ln T / d ln t over a factor 2 in time at the time of maximum contrast (a defect "
+        "holding the heat cools more slowly; independent of absorbed energy and emissivity; "
+        "on pyThermoNDT's example-data2 AUC 0.98 where the phase's FE mesh pattern gives "
+        "0.66); 'phase', the plain FFT phase at bin 1 (pyThermoNDT's image).",
+    )
     defect_threshold: float = Field(
         default=3.0,
         gt=0,
-        description="Defect rule: robust z of the phase delay against the sound area above "
-        "this is a defect (3: 0.13 % of a Gaussian sound area).",
+        description="Defect rule: robust z of the image against the sound area above this is "
+        "a defect (3: 0.13 % of a Gaussian sound area; a region also needs a 5-sigma peak).",
     )
     defect_smoothing_px: float = Field(
-        default=3.0, ge=0, description="Gaussian smoothing of the defect phase image, px."
+        default=3.0, ge=0, description="Gaussian smoothing of the defect image, px."
     )
 
 
@@ -236,7 +244,11 @@ class DefectSummaryModel(Frozen):
 
     pixels: int
     threshold: float
-    bin_freq_hz: float = Field(description="Frequency of the phase image scored, Hz.")
+    image: Literal["log_slope", "phase"] = Field(description="The image scored.")
+    bin_freq_hz: float | None = Field(description="Frequency of the phase image, Hz (phase).")
+    time_s: float | None = Field(
+        description="Start time of the slope image since the heating start, s (log_slope)."
+    )
     reference: Literal["box", "estimated"]
     regions: list[DefectRegionModel]
 

@@ -39,7 +39,13 @@ from thermal.analysis_options import (
     resolved_material,
     resolved_window,
 )
-from thermal.defects import DefectMap, DefectOptions, detect_defects
+from thermal.defects import (
+    DefectMap,
+    DefectOptions,
+    detect_defects,
+    detect_defects_in_time,
+    with_depths,
+)
 from thermal.errors import AnalysisError
 from thermal.heating import Heating
 from thermal.material_fit import SlabParameters, fit_slab
@@ -142,7 +148,9 @@ class AnalysisResult:
             defects=DefectSummaryModel(
                 pixels=int(self.defects.defects.sum()),
                 threshold=self.options.defect_threshold,
-                bin_freq_hz=self.defects.bin_freq_hz,
+                image=self.defects.image,
+                bin_freq_hz=_finite_or_none(self.defects.bin_freq_hz),
+                time_s=_finite_or_none(self.defects.time_s),
                 reference="box" if self.options.reference is not None else "estimated",
                 regions=[
                     DefectRegionModel(pixels=r.pixels, centroid_px=r.centroid_px, depth_m=r.depth_m)
@@ -154,6 +162,10 @@ class AnalysisResult:
             else None,
             seconds=self.seconds,
         )
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
 
 
 def _check(opts: AnalysisOptionsModel) -> None:
@@ -351,21 +363,24 @@ def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
 
 
 def _defects(su: _Setup, alpha: float) -> DefectMap:
-    """The detector on the plain FFT of the cooling (the peer's image): a window from the
-    pulse start would add the heating's own phase to every pixel."""
+    """The detector on the cooling (thermal.defects): the contrast image by default, or the
+    plain FFT phase (the peer's image; a window from the pulse start would add the heating's
+    own phase to every pixel). Depths from the plain FFT's phase contrast either way."""
     opts, seq = su.opts, su.seq
     plain = ppt(
         seq.frames[su.cool :], seq.dt_s, PPTOptions(max_freq_hz=su.f_max_hz, window=opts.fft_window)
     )
-    return detect_defects(
-        plain,
-        reference=opts.reference,
-        options=DefectOptions(
-            smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold
-        ),
-        diffusivity_m2s=None if su.heating.heats_to_the_end else alpha,
-        c1=resolved_c1(opts, "cooling") if su.cool or su.window == "cooling" else su.c1,
-    )
+    dopts = DefectOptions(smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold)
+    if opts.defect_image == "phase":
+        found = detect_defects(plain, reference=opts.reference, options=dopts)
+    else:
+        found = detect_defects_in_time(
+            seq.frames[su.cool :], seq.times_s[su.cool :], reference=opts.reference, options=dopts
+        )
+    if su.heating.heats_to_the_end:
+        return found  # depths from the thickness map (_depths_from_thickness)
+    c1 = resolved_c1(opts, "cooling") if su.cool or su.window == "cooling" else su.c1
+    return with_depths(found, plain, opts.reference, alpha, c1)
 
 
 def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Material, Forward]:
@@ -430,7 +445,7 @@ def analyse(
     su = _setup(thermogram, opts)
     seq = su.seq
     report("preprocess", 0.0, f"{su.heating.kind} heating, {su.window} window")
-    report("defects", 0.1, "phase contrast against the sound area")
+    report("defects", 0.1, f"{opts.defect_image} against the sound area")
     defects = _defects(su, resolved_material(opts).diffusivity_m2s)
     report("material", 0.2, "fitted on the sound area" if opts.fit_material else "as given")
     material, forward = _model(su, defects, thermogram.shape)

@@ -1,28 +1,48 @@
-"""Defect detection from phase contrast against the sound area: ``defects.npy``, a score, depths.
+"""Defect detection against the sound area: ``defects.npy``, a score, depths.
 
-Rule (documented threshold, no tuning per file):
+Rule (documented thresholds, no tuning per file):
 
-1. The phase image at one bin (default: bin 1 of the plain FFT of the cooling, the peer's
-   image, whose contrast integrates the deepest information) is smoothed by a Gaussian of
-   ``smoothing_px`` (3 px: the FE mesh / detector pattern of a few px averages out, a defect
-   of a few mm across does not).
-2. The sound phase is the median over ``reference`` when given; otherwise it is estimated
-   automatically as a robust quadratic surface over the image (iteratively refitted without
-   the pixels beyond 2.5 sigma), which also takes out the slow lateral trends of a finite
-   ROI (edges, non-uniform heating).
-3. ``score`` = (sound - phase) / sigma, with sigma the robust spread (1.4826 MAD) of the
-   sound pixels: a subsurface defect delays the response, so its phase is lower.
-4. ``defects = score > threshold`` (3: a Gaussian sound area crosses it at 0.13 % of its
-   pixels), each connected region cut at half its peak score (half-maximum sizing), then
-   components smaller than ``min_pixels`` are dropped.
+1. **Image.** By default the *log-log slope* d ln T / d ln t of the rise between t and 2 t
+   (the first derivative of thermographic signal reconstruction), at 40 log-spaced t over the
+   cooling (over the whole record for a step heated to the end); each image is scored as
+   below and the t whose largest region holds the most score is kept (the time of maximum
+   contrast: a defect at depth d shows near t ~ d^2 / alpha; earlier images carry the
+   heating's and the detector's pattern, later ones are blurred by lateral flow). A
+   subsurface defect that resists the heat flow (delamination, inclusion) holds the heat
+   above it, so its surface cools more slowly (heats faster under a step): its slope is
+   *higher*. The slope is independent of the absorbed energy and the emissivity, which
+   scale T (on a curved part under a lamp they vary across every image). ``image="phase"``
+   scores the plain FFT phase at one bin instead (pyThermoNDT's image; the defect's phase
+   is *lower*). Measured on the pyThermoNDT files (bench/bench_processing.py): the phase
+   image of example-data2 is dominated by the FE mesh pattern (AUC 0.66 after smoothing),
+   the slope separates the defect (AUC 0.98; the plain log contrast ln T, which depends on
+   the energy, 0.99).
+2. Each image is smoothed by a Gaussian of ``smoothing_px`` (3 px: the FE mesh / detector
+   pattern of a few px averages out, a defect of a few mm across does not).
+3. The sound level is the median over ``reference`` when given; otherwise a robust quadratic
+   surface over the image (iteratively refitted without the pixels beyond 2.5 sigma), which
+   also takes out the slow lateral trends of a finite ROI (edges, non-uniform heating).
+4. ``score`` = (image - sound) / sigma (sign: towards the defect), sigma the robust spread
+   (1.4826 MAD) of the sound pixels.
+5. ``defects = score > threshold`` (3: a Gaussian sound area crosses it at 0.13 % of its
+   pixels), each connected region cut at half its peak score (half-maximum sizing; re-cut at
+   half the peak of the image smoothed by 1 px, so the blur does not widen it); a region
+   is kept when it has ``min_pixels``, reaches farther than 2 ``smoothing_px`` from the image
+   border (a region inside the border strip is the ROI's lateral boundary or the smoothing's
+   edge handling: on example-data2 late slopes, a 24-sigma strip along two edges) and its
+   peak reaches ``peak_threshold`` (5: with ~40
+   images of ~100 independent 3-px blobs each, pure noise peaks near 4 sigma; 5 keeps the
+   false-alarm rate of a sound record below a few per cent).
 
-Depth: for each connected defect region, the blind frequency of its median phase contrast
-against the sound phase, ``depth = C1 sqrt(alpha / (pi f_b))``, where the band resolves one.
+Depth: for each region, the blind frequency of its median phase contrast against the sound
+phase, ``depth = C1 sqrt(alpha / (pi f_b))``, where the band resolves one
+(:func:`with_depths`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Literal
 
 import numpy as np
 from scipy import ndimage
@@ -32,7 +52,25 @@ from thermal.ppt import PPTResult
 from thermal.thickness.blind import blind_frequency
 from thermal.thickness.forward import reference_phase, wrap_phase
 
-__all__ = ["DefectMap", "DefectOptions", "DefectRegion", "detect_defects", "sound_surface"]
+__all__ = [
+    "DefectMap",
+    "DefectOptions",
+    "DefectRegion",
+    "detect_defects",
+    "detect_defects_in_time",
+    "log_slope_images",
+    "sound_surface",
+    "with_depths",
+]
+
+Box = tuple[int, int, int, int]
+# Log-spaced start times of the slope search (fine enough that the best one is within ~10 %
+# of the time of maximum contrast).
+_SLOPE_TIMES = 40
+# The slope over a factor 2 in time: shorter steps leave the frame noise in the slope
+# (measured on the pyThermoNDT files: IoU 0.64 / 0.66 for 1.4x, 0.85 / 0.61 for 2x,
+# 0.81 / 0.59 for 3x).
+_SLOPE_RATIO = 2.0
 
 
 @dataclass(frozen=True)
@@ -42,6 +80,7 @@ class DefectOptions:
     bin_index: int = 1
     smoothing_px: float = 3.0
     threshold: float = 3.0
+    peak_threshold: float = 5.0
     min_pixels: int = 5
     # Quadratic: a plane misses the bowl of a finite ROI's edges; higher orders start to
     # follow defects as large as a fifth of the image.
@@ -59,22 +98,26 @@ class DefectRegion:
 
 @dataclass(frozen=True)
 class DefectMap:
-    """Output of :func:`detect_defects`.
+    """Output of :func:`detect_defects` / :func:`detect_defects_in_time`.
 
     Attributes
     ----------
     defects : ndarray, shape (h, w), bool
-    score : ndarray, shape (h, w), float32 — robust z of the phase delay against the sound area
+    score : ndarray, shape (h, w), float32 — robust z against the sound area (towards defect)
     regions : tuple of DefectRegion
     labels : ndarray, shape (h, w), int32 — 0 sound, i + 1 in ``regions[i]``
-    bin_freq_hz : float — frequency of the phase image used
+    image : "log_slope" or "phase" — what was scored
+    bin_freq_hz : float — frequency of the phase image (NaN for the contrast image)
+    time_s : float — start time of the slope image (NaN for the phase), s
     """
 
     defects: np.ndarray
     score: np.ndarray
     regions: tuple[DefectRegion, ...]
     labels: np.ndarray
-    bin_freq_hz: float
+    image: Literal["log_slope", "phase"] = "phase"
+    bin_freq_hz: float = float("nan")
+    time_s: float = float("nan")
 
 
 def sound_surface(image: np.ndarray, order: int = 2, iterations: int = 4) -> np.ndarray:
@@ -98,15 +141,80 @@ def sound_surface(image: np.ndarray, order: int = 2, iterations: int = 4) -> np.
     return np.asarray((design @ coef).reshape(h, w))
 
 
+def _score(image: np.ndarray, reference: Box | None, opts: DefectOptions) -> np.ndarray:
+    """Robust z (h, w) of ``image`` (h, w; larger = towards a defect) against the sound area."""
+    smooth = ndimage.gaussian_filter(image.astype(np.float64), opts.smoothing_px, mode="nearest")
+    if reference is not None:
+        x0, y0, x1, y1 = reference
+        excess = smooth - float(np.median(smooth[y0:y1, x0:x1]))
+        spread = excess[y0:y1, x0:x1]
+    else:
+        excess = smooth - sound_surface(smooth, opts.surface_order)
+        spread = excess
+    sigma = 1.4826 * float(np.median(np.abs(spread - np.median(spread)))) + 1e-12
+    return np.asarray(excess / sigma)
+
+
+def _labels(score: np.ndarray, opts: DefectOptions) -> tuple[np.ndarray, float]:
+    """Region labels (h, w) int32 by steps 5 of the rule, and the largest region's score sum."""
+    labels, n = ndimage.label(score > opts.threshold)
+    if not n:
+        return np.zeros(score.shape, dtype=np.int32), 0.0
+    # Each region ends at half its peak contrast (the usual half-maximum sizing): with a
+    # strong defect the smoothed halo stays above the threshold far past the edge.
+    peaks = np.asarray(ndimage.maximum(score, labels, index=np.arange(1, n + 1)))
+    half = np.concatenate([[np.inf], 0.5 * peaks])[labels]
+    labels, n = ndimage.label((labels > 0) & (score >= half))
+    index = np.arange(1, n + 1)
+    sizes = np.asarray(ndimage.sum(np.ones_like(score), labels, index=index))
+    peaks = np.asarray(ndimage.maximum(score, labels, index=index))
+    # Distance to the image border: a region that never leaves the border strip is the ROI's
+    # lateral boundary or the smoothing's edge handling, not a defect seen in the image.
+    inner = np.zeros(score.shape, dtype=bool)
+    m = min(max(1, int(np.ceil(2 * opts.smoothing_px))), min(score.shape) // 4)
+    inner[m:-m, m:-m] = True
+    reaches_in = np.asarray(ndimage.maximum(inner, labels, index=index)) > 0
+    keep = index[(sizes >= opts.min_pixels) & (peaks >= opts.peak_threshold) & reaches_in]
+    kept = np.zeros(score.shape, dtype=np.int32)
+    for i, lab in enumerate(keep):
+        kept[labels == lab] = i + 1
+    mass = np.asarray(ndimage.sum(score, kept, index=np.arange(1, keep.size + 1)))
+    return kept, float(mass.max()) if mass.size else 0.0
+
+
+def _sized(
+    labels: np.ndarray, image: np.ndarray, reference: Box | None, opts: DefectOptions
+) -> np.ndarray:
+    """Each region (labels (h, w) int32) re-cut at half its peak on the image smoothed by at
+    most 1 px: the detection's 3 px blur widens a small defect by its own width."""
+    fine = _score(image, reference, replace(opts, smoothing_px=min(opts.smoothing_px, 1.0)))
+    out = np.zeros(labels.shape, dtype=np.int32)
+    for i in range(1, int(labels.max()) + 1):
+        region = labels == i
+        near = ndimage.binary_dilation(region, iterations=3)
+        cut, _ = ndimage.label(near & (fine >= 0.5 * fine[near].max()))
+        hit = np.unique(cut[region & (cut > 0)])
+        out[np.isin(cut, hit[hit > 0]) & (out == 0)] = i
+    return out
+
+
+def _regions(labels: np.ndarray) -> tuple[DefectRegion, ...]:
+    out = []
+    for i in range(int(labels.max())):
+        ys, xs = np.nonzero(labels == i + 1)
+        out.append(DefectRegion(int(xs.size), (float(xs.mean()), float(ys.mean())), None))
+    return tuple(out)
+
+
 def detect_defects(
     result: PPTResult,
     *,
-    reference: tuple[int, int, int, int] | None = None,
+    reference: Box | None = None,
     options: DefectOptions | None = None,
     diffusivity_m2s: float | None = None,
     c1: float = 1.82,
 ) -> DefectMap:
-    """Defect map of a PPT result by the rule of the module docstring.
+    """Defect map of a PPT result's phase image (``image="phase"`` of the module docstring).
 
     Parameters
     ----------
@@ -122,60 +230,117 @@ def detect_defects(
         raise AnalysisError(
             f"defect bin {opts.bin_index} is outside the PPT's 1..{result.freqs_hz.size - 1}"
         )
-    phase = ndimage.gaussian_filter(
-        result.phase[opts.bin_index].astype(np.float64), opts.smoothing_px, mode="nearest"
-    )
-    if reference is not None:
-        x0, y0, x1, y1 = reference
-        sound = np.full(phase.shape, float(np.median(phase[y0:y1, x0:x1])))
-    else:
-        sound = sound_surface(phase, opts.surface_order)
-    delay = sound - phase
-    spread = delay[y0:y1, x0:x1] if reference is not None else delay
-    sigma = 1.4826 * float(np.median(np.abs(spread - np.median(spread)))) + 1e-12
-    score = delay / sigma
-    labels, n = ndimage.label(score > opts.threshold)
-    if n:
-        # Each region ends at half its peak contrast (the usual half-maximum sizing): with a
-        # strong defect the smoothed halo stays above the threshold far past the edge.
-        peaks = np.asarray(ndimage.maximum(score, labels, index=np.arange(1, n + 1)))
-        half = np.concatenate([[np.inf], 0.5 * peaks])[labels]
-        labels, n = ndimage.label((labels > 0) & (score >= half))
-    sizes = np.bincount(labels.ravel(), minlength=n + 1)
-    big = np.flatnonzero(sizes >= opts.min_pixels)
-    big = big[big > 0]
-    defects = np.isin(labels, big)
-    kept = np.zeros(labels.shape, dtype=np.int32)
-    for i, lab in enumerate(big):
-        kept[labels == lab] = i + 1
-    regions = tuple(_region(result, labels == lab, reference, diffusivity_m2s, c1) for lab in big)
-    return DefectMap(
-        defects=defects,
+    image = -result.phase[opts.bin_index]
+    score = _score(image, reference, opts)
+    labels = _sized(_labels(score, opts)[0], image, reference, opts)
+    found = DefectMap(
+        defects=labels > 0,
         score=score.astype(np.float32),
-        regions=regions,
-        labels=kept,
+        regions=_regions(labels),
+        labels=labels,
+        image="phase",
         bin_freq_hz=float(result.freqs_hz[opts.bin_index]),
     )
+    if diffusivity_m2s is None:
+        return found
+    return with_depths(found, result, reference, diffusivity_m2s, c1)
 
 
-def _region(
+def log_slope_images(
+    frames: np.ndarray,
+    times_s: np.ndarray,
+    count: int = _SLOPE_TIMES,
+    ratio: float = _SLOPE_RATIO,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Log-log slopes d ln T / d ln t (m, h, w) float64 between t and ``ratio`` t, at up to
+    ``count`` log-spaced start times t (m,) s.
+
+    ``frames`` (n, h, w) K is the rise above the cold frames at ``times_s`` (n,) s since the
+    heating start (> 0); a rise at or below zero (no signal) is clipped to a thousandth of
+    the image's median rise. The slope does not depend on the absorbed energy or the
+    emissivity (both scale T), which the plain contrast ln T does.
+    """
+    t = np.asarray(times_s, dtype=np.float64)
+    if t.size < 2 or t[0] <= 0:
+        raise AnalysisError("the defect image needs >= 2 frames at times after the heating start")
+    last = int(np.searchsorted(t, t[-1] / ratio, side="right")) - 1
+    if last < 0:
+        raise AnalysisError(
+            f"the defect image needs a window spanning a factor {ratio:g} in time; "
+            f"got {t[0]:.3g}-{t[-1]:.3g} s"
+        )
+    start = np.unique(np.geomspace(1, last + 1, count).astype(int) - 1)
+    end = np.minimum(np.searchsorted(t, ratio * t[start]), t.size - 1)
+    med = np.abs(np.median(np.asarray(frames[end], dtype=np.float64), axis=(1, 2)))
+
+    def logs(index: np.ndarray) -> np.ndarray:
+        images = np.asarray(frames[index], dtype=np.float64)
+        return np.log(np.maximum(images, 1e-3 * med[:, None, None] + 1e-12))
+
+    slope = (logs(end) - logs(start)) / np.log(t[end] / t[start])[:, None, None]
+    return slope, t[start]
+
+
+def detect_defects_in_time(
+    frames: np.ndarray,
+    times_s: np.ndarray,
+    *,
+    reference: Box | None = None,
+    options: DefectOptions | None = None,
+) -> DefectMap:
+    """Defect map from the log-log slope (``image="log_slope"`` of the module docstring).
+
+    Parameters
+    ----------
+    frames : ndarray, shape (n, h, w)
+        Rise above the cold frames, K (the cooling; the whole record for a step to the end).
+    times_s : ndarray, shape (n,)
+        Their times since the heating start, s (> 0).
+    reference : (x0, y0, x1, y1), optional
+        Sound area in pixels (exclusive ends); default: estimated (robust surface).
+    """
+    opts = options or DefectOptions()
+    images, times = log_slope_images(frames, times_s)
+    best: tuple[float, int, np.ndarray, np.ndarray] | None = None
+    for k, image in enumerate(images):
+        score = _score(image, reference, opts)
+        labels, mass = _labels(score, opts)
+        if best is None or mass > best[0]:
+            best = (mass, k, score, labels)
+    assert best is not None
+    _, k, score, labels = best
+    labels = _sized(labels, images[k], reference, opts)
+    return DefectMap(
+        defects=labels > 0,
+        score=score.astype(np.float32),
+        regions=_regions(labels),
+        labels=labels,
+        image="log_slope",
+        time_s=float(times[k]),
+    )
+
+
+def with_depths(
+    found: DefectMap,
     result: PPTResult,
-    mask: np.ndarray,
-    reference: tuple[int, int, int, int] | None,
-    diffusivity_m2s: float | None,
+    reference: Box | None,
+    diffusivity_m2s: float,
     c1: float,
-) -> DefectRegion:
-    ys, xs = np.nonzero(mask)
-    depth = None
-    if diffusivity_m2s is not None:
+) -> DefectMap:
+    """``found`` with each region's depth from the blind frequency of its phase contrast."""
+    regions = []
+    for i, region in enumerate(found.regions):
+        mask = found.labels == i + 1
         if reference is not None:
             ref = reference_phase(result, reference)
         else:
             # The sound spectrum: the median phase of the pixels outside every defect halo.
-            halo = ndimage.binary_dilation(mask, iterations=3)
+            halo = ndimage.binary_dilation(found.defects, iterations=3)
             ref = np.median(result.phase[:, ~halo], axis=1)
         contrast = wrap_phase(np.median(result.phase[:, mask], axis=1) - ref)
         fb, _ = blind_frequency(contrast[:, None], result.freqs_hz)
+        depth = None
         if np.isfinite(fb[0]) and fb[0] > 0:
             depth = float(c1 * np.sqrt(diffusivity_m2s / (np.pi * fb[0])))
-    return DefectRegion(int(mask.sum()), (float(xs.mean()), float(ys.mean())), depth)
+        regions.append(replace(region, depth_m=depth))
+    return replace(found, regions=tuple(regions))

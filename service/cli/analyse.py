@@ -38,7 +38,7 @@ Which options matter:
 - --method blind: --c1 (default pi/2 from the pulse start, 1.82 for the cooling),
   --calibrate-c1, --window, --extension, --zero-pad-factor.
 
-- defects: --defect-threshold, --defect-smoothing-px.
+- defects: --defect-image, --defect-threshold.
 """
 
 
@@ -131,8 +131,11 @@ def register(app: typer.Typer) -> None:
         max_misfit: float = typer.Option(
             0.02, "--max-misfit", help="Adequacy: larger relative residual is 'unresolved'."
         ),
+        defect_image: str = typer.Option(
+            "log_slope", "--defect-image", help="Defects: log_slope (default) | phase (bin 1)."
+        ),
         defect_threshold: float = typer.Option(
-            3.0, "--defect-threshold", help="Defects: robust z of the phase delay."
+            3.0, "--defect-threshold", help="Defects: robust z against the sound area."
         ),
     ) -> None:
         # Every parameter named after an options field is that field (the flag's name).

@@ -63,6 +63,11 @@ def write_outputs(result: AnalysisResult, out: Path) -> dict[str, Any]:
         np.save(out / name, array)
     f_hz = result.display_freq_hz
     outline = dm.defects
+    where = (
+        f"log slope from {dm.time_s:.3g} s"
+        if dm.image == "log_slope"
+        else f"phase at {dm.bin_freq_hz:.4g} Hz"
+    )
     _save_png(
         out / "phase.png",
         result.display_phase,
@@ -82,8 +87,8 @@ def write_outputs(result: AnalysisResult, out: Path) -> dict[str, Any]:
     _save_png(
         out / "defects.png",
         dm.score,
-        f"defect score at {dm.bin_freq_hz:.4g} Hz (defect > {result.options.defect_threshold:g})",
-        "phase delay vs sound area (robust sigma)",
+        f"defect score, {where} (defect > {result.options.defect_threshold:g})",
+        "excess over the sound area (robust sigma)",
         "magma",
         outline,
     )
