@@ -18,7 +18,7 @@ import trimesh
 
 from thermal.errors import AnalysisError
 
-__all__ = ["CameraView", "MeshMap", "cast_pixels", "map_to_mesh"]
+__all__ = ["CameraView", "MeshMap", "cast_pixels", "map_to_mesh", "pixel_faces"]
 
 # eps(theta_rad) -> emissivity, elementwise on an ndarray.
 EmissivityFn = Callable[[np.ndarray], np.ndarray]
@@ -139,6 +139,20 @@ def _intersector(mesh: trimesh.Trimesh) -> Any:
         return RayMeshIntersector(mesh)
     except (ImportError, ValueError):  # embree missing: trimesh's pure-numpy fallback
         return trimesh.ray.ray_triangle.RayMeshIntersector(mesh)
+
+
+def pixel_faces(mesh: trimesh.Trimesh, view: CameraView) -> np.ndarray:
+    """Face (h, w) int64 of ``mesh`` each pixel of ``view`` sees first (-1: none)."""
+    _check_view(view, 0)
+    shape = np.asarray(view.values).shape
+    faces, _ = cast_pixels(
+        _intersector(mesh),
+        np.asarray(view.intrinsics, float),
+        np.asarray(view.world_from_camera, float),
+        (int(shape[0]), int(shape[1])),
+        view.pixel_rays,
+    )
+    return faces.reshape(shape)
 
 
 def _view_faces(

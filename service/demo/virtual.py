@@ -221,6 +221,9 @@ def _inspection_summary(vi: VirtualInspection, defect: Delamination) -> dict[str
         "defect_size_error": None if d is None else d.size_error,
         "defect_depth_error": None if d is None else d.depth_error,
         "defect_iou": None if d is None else d.iou,
+        # the frame-wide call (service.twin.inspect): every flagged face, and those off the defect
+        "defect_called_area_mm2": None if d is None else d.called_area_m2 * 1e6,
+        "defect_false_call_area_mm2": None if d is None else d.false_call_area_m2 * 1e6,
         "measured_face_fraction": float(np.isfinite(vi.face_thickness_m).mean()),
         "twin_seconds": vi.seconds,
     }

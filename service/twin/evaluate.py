@@ -99,9 +99,11 @@ class DefectScore:
     position_error_m: float | None  # area-weighted centroid distance
     true_area_m2: float
     found_area_m2: float
-    iou: float  # area intersection over union of the face sets
+    iou: float  # area intersection over union of the face sets (every flagged face counts)
     depth_true_m: float
     depth_found_m: float | None  # median mapped thickness over the flagged faces
+    called_area_m2: float = 0.0  # every flagged face, frame-wide
+    false_call_area_m2: float = 0.0  # flagged faces outside the true defect
 
     @property
     def size_error(self) -> float | None:
@@ -153,6 +155,8 @@ def score_defect(
         iou=inter / union if union > 0 else 0.0,
         depth_true_m=depth_true_m,
         depth_found_m=float(np.median(depth)) if found and depth.size else None,
+        called_area_m2=float(area[flagged].sum()),
+        false_call_area_m2=float(area[flagged & ~truth].sum()),
     )
 
 
