@@ -13,6 +13,10 @@ record whose late rise falls below the adiabatic plateau, e.g. by losses, misses
 ``A``). The noise floor is the pixel's own temporal noise (second differences, robust), so a
 noisy pixel is not failed for its noise. A pixel fails when its misfit exceeds ``max_misfit``
 and its residual exceeds ``noise_factor`` times its noise.
+
+Signal: :func:`signal_to_noise` is the largest 5-frame mean of the rise over the pixel's
+noise. Below ``MIN_SNR`` (5) the pixel has no signal (background, an unheated or unseen
+spot): it gets no thickness and no defect call, whatever its fit says.
 """
 
 from __future__ import annotations
@@ -24,9 +28,34 @@ import numpy as np
 from thermal.errors import AnalysisError
 from thermal.thickness.forward import Forward
 
-__all__ = ["Adequacy", "model_adequacy"]
+__all__ = ["MIN_SNR", "Adequacy", "model_adequacy", "signal_to_noise", "temporal_noise"]
 
 _PIXELS_PER_BLOCK = 8192
+# A 5-frame mean of pure noise peaks near 1.6 sigma over a few hundred frames (sigma / sqrt 5
+# times ~3.5); 5 sigma is signal, with margin for non-Gaussian noise.
+MIN_SNR = 5.0
+_SIGNAL_FRAMES = 5
+
+
+def temporal_noise(frames: np.ndarray) -> np.ndarray:
+    """Robust temporal noise (h, w) K of ``frames`` (n, h, w): 1.4826 MAD of the second
+    differences / sqrt(6) (a smooth rise leaves the second differences alone)."""
+    d2 = np.diff(np.asarray(frames, dtype=np.float64), 2, axis=0)
+    return np.asarray(1.4826 * np.median(np.abs(d2), axis=0) / np.sqrt(6.0))
+
+
+def signal_to_noise(frames: np.ndarray) -> np.ndarray:
+    """Largest 5-frame mean of the rise over the temporal noise, (h, w) float64.
+
+    ``frames`` (n, h, w) K is the rise above the cold frames (n >= 5).
+    """
+    data = np.asarray(frames, dtype=np.float64)
+    if data.shape[0] < _SIGNAL_FRAMES:
+        raise AnalysisError(f"the signal check needs >= {_SIGNAL_FRAMES} frames")
+    kernel = np.ones(_SIGNAL_FRAMES) / _SIGNAL_FRAMES
+    c = np.cumsum(np.concatenate([np.zeros((1, *data.shape[1:])), data]), axis=0)
+    means = (c[_SIGNAL_FRAMES:] - c[:-_SIGNAL_FRAMES]) * kernel[0]
+    return np.asarray(means.max(axis=0) / (temporal_noise(data) + 1e-12))
 
 
 @dataclass(frozen=True)

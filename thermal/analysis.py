@@ -28,7 +28,7 @@ from api_schemas.analysis import (
     PulseModel,
     ThicknessSummaryModel,
 )
-from thermal.adequacy import Adequacy, model_adequacy
+from thermal.adequacy import MIN_SNR, Adequacy, model_adequacy, signal_to_noise
 from thermal.analysis_options import (
     Extension,
     Material,
@@ -301,14 +301,19 @@ def _depths_from_thickness(defects: DefectMap, tm: ThicknessMap) -> DefectMap:
     return replace(defects, regions=tuple(regions))
 
 
-def _merge_flags(tm: ThicknessMap, adequacy: Adequacy, defects: DefectMap) -> ThicknessMap:
-    """Misfitting pixels become unresolved; detected defects override every flag."""
+def _merge_flags(
+    tm: ThicknessMap, adequacy: Adequacy, defects: DefectMap, signal: np.ndarray
+) -> ThicknessMap:
+    """Misfitting pixels become unresolved; detected defects override every flag; pixels
+    without signal are unresolved whatever else was found (a number there is noise)."""
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
     misfit = adequacy.fails & (reasons < Reason.NO_CONTRAST)
     flags[misfit] = UNRESOLVED
     reasons[misfit] = Reason.MODEL_MISFIT
     flags[defects.defects] = DEFECT
     reasons[defects.defects] = Reason.DEFECT_CONTRAST
+    flags[~signal] = UNRESOLVED
+    reasons[~signal] = Reason.NO_SIGNAL
     return tm.with_flags(flags, reasons)
 
 
@@ -335,6 +340,7 @@ class _Setup:
     c1: float
     f_max_hz: float
     cool: int  # first frame of the cooling inside the window (0: the window is the cooling)
+    signal: np.ndarray  # (h, w) bool: the rise is above the pixel's noise (thermal.adequacy)
 
 
 def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
@@ -359,7 +365,9 @@ def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
     cool = seq.pulse.end_index - seq.pulse.start_index if window == "from_pulse_start" else 0
     if seq.frames.shape[0] - cool < 8:
         cool = 0
-    return _Setup(opts, heating, window, resolved_extension(opts, window), seq, c1, f_max, cool)
+    signal = signal_to_noise(seq.frames) >= MIN_SNR
+    ext = resolved_extension(opts, window)
+    return _Setup(opts, heating, window, ext, seq, c1, f_max, cool, signal)
 
 
 def _defects(su: _Setup, alpha: float) -> DefectMap:
@@ -372,10 +380,14 @@ def _defects(su: _Setup, alpha: float) -> DefectMap:
     )
     dopts = DefectOptions(smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold)
     if opts.defect_image == "phase":
-        found = detect_defects(plain, reference=opts.reference, options=dopts)
+        found = detect_defects(plain, reference=opts.reference, options=dopts, valid=su.signal)
     else:
         found = detect_defects_in_time(
-            seq.frames[su.cool :], seq.times_s[su.cool :], reference=opts.reference, options=dopts
+            seq.frames[su.cool :],
+            seq.times_s[su.cool :],
+            reference=opts.reference,
+            options=dopts,
+            valid=su.signal,
         )
     if su.heating.heats_to_the_end:
         return found  # depths from the thickness map (_depths_from_thickness)
@@ -472,7 +484,7 @@ def analyse(
     )
     if su.heating.heats_to_the_end:
         defects = _depths_from_thickness(defects, tm)
-    tm = _merge_flags(tm, adequacy, defects)
+    tm = _merge_flags(tm, adequacy, defects, su.signal)
     k = _display(res, tm)
     report("done", 1.0, "analysis finished")
     return AnalysisResult(

@@ -120,8 +120,11 @@ class DefectMap:
     time_s: float = float("nan")
 
 
-def sound_surface(image: np.ndarray, order: int = 2, iterations: int = 4) -> np.ndarray:
-    """Robust polynomial surface (h, w) of ``image`` (h, w): refitted without outliers."""
+def sound_surface(
+    image: np.ndarray, order: int = 2, iterations: int = 4, valid: np.ndarray | None = None
+) -> np.ndarray:
+    """Robust polynomial surface (h, w) of ``image`` (h, w): refitted without outliers, on
+    the ``valid`` (h, w) bool pixels only when given."""
     h, w = image.shape
     y, x = np.mgrid[:h, :w]
     xs, ys = x.ravel() / max(w - 1, 1) - 0.5, y.ravel() / max(h - 1, 1) - 0.5
@@ -130,29 +133,42 @@ def sound_surface(image: np.ndarray, order: int = 2, iterations: int = 4) -> np.
     b = image.ravel().astype(np.float64)
     # Start from the median, not a plain least-squares fit: a strong defect would bend the
     # first surface enough to hide itself in the spread.
-    dev = np.abs(b - np.median(b))
-    keep = dev < 2.5 * 1.4826 * np.median(dev) + 1e-15
+    inside = np.ones(b.size, dtype=bool) if valid is None else valid.ravel()
+    dev = np.abs(b - np.median(b[inside]))
+    keep = inside & (dev < 2.5 * 1.4826 * np.median(dev[inside]) + 1e-15)
     coef = np.zeros(design.shape[1])
     for _ in range(iterations):
         coef = np.linalg.lstsq(design[keep], b[keep], rcond=None)[0]
         r = b - design @ coef
         sigma = 1.4826 * np.median(np.abs(r[keep])) + 1e-15
-        keep = np.abs(r) < 2.5 * sigma
+        keep = inside & (np.abs(r) < 2.5 * sigma)
     return np.asarray((design @ coef).reshape(h, w))
 
 
-def _score(image: np.ndarray, reference: Box | None, opts: DefectOptions) -> np.ndarray:
-    """Robust z (h, w) of ``image`` (h, w; larger = towards a defect) against the sound area."""
-    smooth = ndimage.gaussian_filter(image.astype(np.float64), opts.smoothing_px, mode="nearest")
+def _score(
+    image: np.ndarray,
+    reference: Box | None,
+    opts: DefectOptions,
+    valid: np.ndarray | None = None,
+) -> np.ndarray:
+    """Robust z (h, w) of ``image`` (h, w; larger = towards a defect) against the sound area;
+    0 outside ``valid`` (h, w) bool (pixels without signal neither score nor set the level)."""
+    ok = np.ones(image.shape, dtype=bool) if valid is None else valid
+    # Pixels without signal take the median of the rest before smoothing: their noise must
+    # not bleed into their neighbours' score.
+    filled = np.where(ok, image, np.median(image[ok]) if ok.any() else 0.0)
+    smooth = ndimage.gaussian_filter(filled.astype(np.float64), opts.smoothing_px, mode="nearest")
     if reference is not None:
         x0, y0, x1, y1 = reference
-        excess = smooth - float(np.median(smooth[y0:y1, x0:x1]))
-        spread = excess[y0:y1, x0:x1]
+        box = np.zeros(image.shape, dtype=bool)
+        box[y0:y1, x0:x1] = True
+        excess = smooth - float(np.median(smooth[box & ok] if (box & ok).any() else smooth[box]))
+        spread = excess[box & ok] if (box & ok).any() else excess[box]
     else:
-        excess = smooth - sound_surface(smooth, opts.surface_order)
-        spread = excess
+        excess = smooth - sound_surface(smooth, opts.surface_order, valid=ok)
+        spread = excess[ok]
     sigma = 1.4826 * float(np.median(np.abs(spread - np.median(spread)))) + 1e-12
-    return np.asarray(excess / sigma)
+    return np.asarray(np.where(ok, excess / sigma, 0.0))
 
 
 def _labels(score: np.ndarray, opts: DefectOptions) -> tuple[np.ndarray, float]:
@@ -183,11 +199,15 @@ def _labels(score: np.ndarray, opts: DefectOptions) -> tuple[np.ndarray, float]:
 
 
 def _sized(
-    labels: np.ndarray, image: np.ndarray, reference: Box | None, opts: DefectOptions
+    labels: np.ndarray,
+    image: np.ndarray,
+    reference: Box | None,
+    opts: DefectOptions,
+    valid: np.ndarray | None = None,
 ) -> np.ndarray:
     """Each region (labels (h, w) int32) re-cut at half its peak on the image smoothed by at
     most 1 px: the detection's 3 px blur widens a small defect by its own width."""
-    fine = _score(image, reference, replace(opts, smoothing_px=min(opts.smoothing_px, 1.0)))
+    fine = _score(image, reference, replace(opts, smoothing_px=min(opts.smoothing_px, 1.0)), valid)
     out = np.zeros(labels.shape, dtype=np.int32)
     for i in range(1, int(labels.max()) + 1):
         region = labels == i
@@ -213,6 +233,7 @@ def detect_defects(
     options: DefectOptions | None = None,
     diffusivity_m2s: float | None = None,
     c1: float = 1.82,
+    valid: np.ndarray | None = None,
 ) -> DefectMap:
     """Defect map of a PPT result's phase image (``image="phase"`` of the module docstring).
 
@@ -224,6 +245,8 @@ def detect_defects(
         Sound area in pixels (exclusive ends); default: estimated (robust surface).
     diffusivity_m2s, c1 : optional
         For the depth of each region (None: no depth).
+    valid : ndarray, shape (h, w), bool, optional
+        Pixels with signal (thermal.adequacy.signal_to_noise); the others are never defects.
     """
     opts = options or DefectOptions()
     if not 1 <= opts.bin_index < result.freqs_hz.size:
@@ -231,8 +254,8 @@ def detect_defects(
             f"defect bin {opts.bin_index} is outside the PPT's 1..{result.freqs_hz.size - 1}"
         )
     image = -result.phase[opts.bin_index]
-    score = _score(image, reference, opts)
-    labels = _sized(_labels(score, opts)[0], image, reference, opts)
+    score = _score(image, reference, opts, valid)
+    labels = _sized(_labels(score, opts)[0], image, reference, opts, valid)
     found = DefectMap(
         defects=labels > 0,
         score=score.astype(np.float32),
@@ -261,7 +284,9 @@ def log_slope_images(
     emissivity (both scale T), which the plain contrast ln T does.
     """
     t = np.asarray(times_s, dtype=np.float64)
-    if t.size < 2 or t[0] <= 0:
+    after = np.flatnonzero(t > 0)  # a window from the heating start holds its t = 0 frame
+    frames, t = frames[after], t[after]
+    if t.size < 2:
         raise AnalysisError("the defect image needs >= 2 frames at times after the heating start")
     last = int(np.searchsorted(t, t[-1] / ratio, side="right")) - 1
     if last < 0:
@@ -287,6 +312,7 @@ def detect_defects_in_time(
     *,
     reference: Box | None = None,
     options: DefectOptions | None = None,
+    valid: np.ndarray | None = None,
 ) -> DefectMap:
     """Defect map from the log-log slope (``image="log_slope"`` of the module docstring).
 
@@ -298,18 +324,20 @@ def detect_defects_in_time(
         Their times since the heating start, s (> 0).
     reference : (x0, y0, x1, y1), optional
         Sound area in pixels (exclusive ends); default: estimated (robust surface).
+    valid : ndarray, shape (h, w), bool, optional
+        Pixels with signal (thermal.adequacy.signal_to_noise); the others are never defects.
     """
     opts = options or DefectOptions()
     images, times = log_slope_images(frames, times_s)
     best: tuple[float, int, np.ndarray, np.ndarray] | None = None
     for k, image in enumerate(images):
-        score = _score(image, reference, opts)
+        score = _score(image, reference, opts, valid)
         labels, mass = _labels(score, opts)
         if best is None or mass > best[0]:
             best = (mass, k, score, labels)
     assert best is not None
     _, k, score, labels = best
-    labels = _sized(labels, images[k], reference, opts)
+    labels = _sized(labels, images[k], reference, opts, valid)
     return DefectMap(
         defects=labels > 0,
         score=score.astype(np.float32),

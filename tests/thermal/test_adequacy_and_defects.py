@@ -2,6 +2,7 @@
 
 Adequacy: an adiabatic slab passes at its own thickness, also at 50 mK; the same slab with
 losses (Bi = 0.2, the decay the adiabatic model cannot follow) fails; a wrong thickness fails.
+Signal: noise-only pixels (a background) are unresolved with reason no_signal, both methods.
 Defects (quadrupole oracle): a buried resistive layer 1 mm deep in a 3 mm wall is found by
 the rule, the sound area is not flagged (< 1 %), and with a reference box the sound box
 scores ~0.
@@ -10,6 +11,7 @@ scores ~0.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from thermal.adequacy import model_adequacy
 from thermal.boundary import Boundary
@@ -71,3 +73,29 @@ def test_defect_rule_finds_a_buried_resistive_layer_and_spares_the_sound_area() 
     boxed = detect_defects(res, reference=(0, 0, 10, 10))
     assert abs(float(np.median(boxed.score[:10, :10]))) < 0.5
     assert (boxed.defects & patch).sum() > 0.7 * patch.sum()
+
+
+def test_pixels_without_signal_are_unresolved_with_their_reason() -> None:
+    # left half: a 2 mm adiabatic slab (2 K plateau); right half: the background, noise only
+    from api_schemas.analysis import AnalysisOptionsModel
+    from thermal.analysis import analyse
+    from thermal.thermogram import Thermogram
+    from thermal.thickness import UNRESOLVED, Reason, adiabatic_slab_forward
+
+    rate, n_cold = 20.0, 40
+    t = (np.arange(n_cold + 600) - n_cold) / rate
+    rise = np.where(t > 0, adiabatic_slab_forward(ALPHA, 0.05, rise_k=2.0)(2e-3, t.clip(0)), 0.0)
+    frames = np.zeros((t.size, 20, 30))
+    frames[:, :, :15] = rise[:, None, None]
+    frames += 293.0 + np.random.default_rng(2).normal(0.0, 0.05, frames.shape)
+    th = Thermogram.from_frame_rate(
+        frames.astype(np.float32), rate, pulse_start_s=n_cold / rate, pulse_s=0.05
+    )
+    for method in ("model", "blind"):
+        res = analyse(th, AnalysisOptionsModel(diffusivity_m2s=ALPHA, method=method))
+        tm = res.thickness
+        assert np.all(tm.flags[:, 15:] == UNRESOLVED) and np.all(
+            tm.reasons[:, 15:] == Reason.NO_SIGNAL
+        )
+        assert np.all(np.isnan(tm.thickness_m[:, 15:])) and not res.defects.defects.any()
+        assert np.median(tm.thickness_m[:, :15]) == pytest.approx(2e-3, rel=0.03)

@@ -48,6 +48,7 @@ class Reason:
     TABLE_LOW = 5  # the fit sits at the thin end of the model table
     TABLE_HIGH = 6  # the fit sits at the thick end of the model table
     MODEL_MISFIT = 7  # the 1-D model does not describe the pixel's curve (thermal.adequacy)
+    NO_SIGNAL = 8  # the rise is not above the pixel's own noise (background, unheated; adequacy)
 
 
 REASONS = {
@@ -59,6 +60,7 @@ REASONS = {
     Reason.TABLE_LOW: "table_low_edge",
     Reason.TABLE_HIGH: "table_high_edge",
     Reason.MODEL_MISFIT: "model_misfit",
+    Reason.NO_SIGNAL: "no_signal",
 }
 
 
