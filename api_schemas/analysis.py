@@ -75,9 +75,11 @@ class AnalysisOptionsModel(Frozen):
         default=None,
         gt=0,
         description="Known wall thickness of the sound reference, m. With fit_material the "
-        "diffusivity is fitted from it (alpha = L^2 / tau); with reference (and no fit) the "
-        "reference's own curve becomes the model's input, so the lamp's real time course "
-        "(warm-up, drift over a long step) is taken from the data, not assumed.",
+        "diffusivity is fitted from it (alpha = L^2 / tau); without it the sound area's own "
+        "curve becomes the model's input, so the lamp's real time course (warm-up, drift over "
+        "a long step) is taken from the data, not assumed. The sound area is the reference "
+        "box, or found automatically (thermal.analysis.sound_area: pixels with signal, off "
+        "the defects, with the typical late rise).",
     )
     c1: float | None = Field(
         default=None,
@@ -94,8 +96,8 @@ class AnalysisOptionsModel(Frozen):
     reference: tuple[int, int, int, int] | None = Field(
         default=None,
         description="Sound reference area (x0, y0, x1, y1) in pixels, exclusive ends; "
-        "default: reference-free (the model's semi-infinite phase), and for defects and the "
-        "material fit the sound area estimated automatically.",
+        "default: reference-free (the model's semi-infinite phase), and for defects, the "
+        "material fit and nominal_thickness_m the sound area found automatically.",
     )
     cold_frames: int = Field(default=40, ge=0, description="Cold frames averaged (40).")
     window: Literal["auto", "cooling", "from_pulse_start"] = Field(

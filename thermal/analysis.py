@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy import ndimage
 
 from api_schemas.analysis import (
     AnalysisOptionsModel,
@@ -71,7 +72,7 @@ from thermal.thickness import (
 )
 from thermal.thickness.time_fit import time_domain_thickness
 
-__all__ = ["AnalysisResult", "analyse"]
+__all__ = ["AnalysisResult", "analyse", "sound_area"]
 
 Progress = Callable[[str, float, str], None]
 
@@ -172,11 +173,6 @@ def _check(opts: AnalysisOptionsModel) -> None:
     if opts.grid_min_m >= opts.grid_max_m:
         raise AnalysisError(
             f"--grid-min-m ({opts.grid_min_m}) must be below --grid-max-m ({opts.grid_max_m})"
-        )
-    if opts.nominal_thickness_m is not None and not (opts.fit_material or opts.reference):
-        raise AnalysisError(
-            "--nominal-thickness-m needs --fit-material or --reference (the sound area it is "
-            "the thickness of)"
         )
 
 
@@ -395,23 +391,54 @@ def _defects(su: _Setup, alpha: float) -> DefectMap:
     return with_depths(found, plain, opts.reference, alpha, c1)
 
 
+def sound_area(seq: CoolingSequence, signal: np.ndarray, defects: DefectMap) -> np.ndarray:
+    """The sound area (h, w) bool found automatically (when no --reference is given).
+
+    Rule: the pixels with signal, outside every defect region grown by 3 px, whose late rise
+    (mean of the last tenth of the window) lies within 1.5 robust sigma (1.4826 MAD) of the
+    median late rise of those pixels. The late rise separates what the detector may miss
+    (a deep hole, a thinner wall, an unheated edge: each heats or cools the wall behind it
+    to a different plateau) from the typical wall; the median curve over the area is then the
+    sound curve, whatever strip a user would have picked.
+    """
+    grown = ndimage.binary_dilation(defects.defects, iterations=3)
+    candidate = signal & ~grown
+    n = seq.frames.shape[0]
+    late = np.asarray(seq.frames[n - max(1, n // 10) :], dtype=np.float64).mean(axis=0)
+    values = late[candidate]
+    if values.size < 10:
+        raise AnalysisError(
+            "no sound area found (fewer than 10 pixels with signal outside the defects); "
+            "give --reference x0,y0,x1,y1"
+        )
+    med = float(np.median(values))
+    sigma = 1.4826 * float(np.median(np.abs(values - med))) + 1e-12
+    return np.asarray(candidate & (np.abs(late - med) <= 1.5 * sigma))
+
+
 def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Material, Forward]:
     """The material (given, or fitted on the sound area) and the forward model of every stage."""
     opts = su.opts
     material = resolved_material(opts)
+    sound = (
+        _box_mask(shape, opts.reference)
+        if opts.reference
+        else sound_area(su.seq, su.signal, defects)
+    )
     if opts.fit_material:
-        sound = _box_mask(shape, opts.reference) if opts.reference else ~defects.defects
         material = _fit_material(su.seq, su.heating, material, sound, opts)
-    if opts.reference is None or opts.nominal_thickness_m is None:
+    if opts.nominal_thickness_m is None:
         return material, material.forward(su.heating)
-    if opts.fit_material or material.model != "slab":
+    if opts.fit_material:
+        return material, material.forward(su.heating)  # the fit used the nominal thickness
+    if material.model != "slab":
         raise AnalysisError(
-            "--reference with --nominal-thickness-m makes the sound area the model's input; "
-            "it needs the slab (--diffusivity-m2s) and no --fit-material"
+            "--nominal-thickness-m without --fit-material makes the sound area's curve the "
+            "model's input; it needs the slab (--diffusivity-m2s)"
         )
     forward = reference_forward(
         su.seq.times_s,
-        _sound_curve(su.seq, _box_mask(shape, opts.reference)),
+        _sound_curve(su.seq, sound),
         material.diffusivity_m2s,
         opts.nominal_thickness_m,
     )

@@ -84,7 +84,7 @@ def test_bad_options(rng: np.random.Generator) -> None:
     with pytest.raises(AnalysisError, match="--reference"):
         analyse(th, AnalysisOptionsModel(diffusivity_m2s=ALPHA, reference=(0, 0, 99, 3)))
     with pytest.raises(AnalysisError, match="--nominal-thickness-m"):
-        analyse(th, AnalysisOptionsModel(diffusivity_m2s=ALPHA, nominal_thickness_m=2e-3))
+        analyse(th, AnalysisOptionsModel(nominal_thickness_m=2e-3))  # the paper laminate
     no_pulse = Thermogram.from_frame_rate(np.asarray(th.frames), 20.0)
     with pytest.raises(AnalysisError, match="--excitation"):
         analyse(no_pulse, AnalysisOptionsModel(diffusivity_m2s=ALPHA))
