@@ -298,12 +298,17 @@ def _depths_from_thickness(defects: DefectMap, tm: ThicknessMap) -> DefectMap:
 
 
 def _merge_flags(
-    tm: ThicknessMap, adequacy: Adequacy, defects: DefectMap, signal: np.ndarray
+    tm: ThicknessMap,
+    adequacy: Adequacy,
+    defects: DefectMap,
+    signal: np.ndarray,
+    sound_misfit: bool,
 ) -> ThicknessMap:
-    """Misfitting pixels become unresolved; detected defects override every flag; pixels
-    without signal are unresolved whatever else was found (a number there is noise)."""
+    """Misfitting pixels become unresolved (every pixel when the fitted model misses the
+    sound area's own curve: no wall it gives can be trusted); detected defects override
+    every flag; pixels without signal are unresolved whatever else was found."""
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
-    misfit = adequacy.fails & (reasons < Reason.NO_CONTRAST)
+    misfit = (adequacy.fails | sound_misfit) & (reasons < Reason.NO_CONTRAST)
     flags[misfit] = UNRESOLVED
     reasons[misfit] = Reason.MODEL_MISFIT
     flags[defects.defects] = DEFECT
@@ -511,7 +516,12 @@ def analyse(
     )
     if su.heating.heats_to_the_end:
         defects = _depths_from_thickness(defects, tm)
-    tm = _merge_flags(tm, adequacy, defects, su.signal)
+    # The fit's own residual on the sound curve is the energy balance of the whole record: on
+    # example-data2 (in-plane conductivity 16x the through-thickness one, so the ROI's late
+    # curve is lateral flow, not a loss) the best 1-D fit misses by 2.1 % and its wall is
+    # +6 to +8 %, so it is reported as model_misfit, not as a thickness.
+    sound_misfit = bool(material.fitted and (material.fit_misfit or 0.0) > opts.max_misfit)
+    tm = _merge_flags(tm, adequacy, defects, su.signal, sound_misfit)
     k = _display(res, tm)
     report("done", 1.0, "analysis finished")
     return AnalysisResult(

@@ -10,7 +10,8 @@ Plexiglas manual's hole depths). Stated results (asserted; measured values in br
 - example-data2 (3.8 mm plate with losses the adiabatic model ignores), only
   ``--diffusivity-m2s``: no pixel gets an OK thickness, each unresolved pixel carries its reason
   (model_misfit, or defect) [all 10,000]; its defect is found: IoU above the peer's 0.13
-  [0.61], AUC above the peer's 0.795 [0.976].
+  [0.61], AUC above the peer's 0.795 [0.976]. With ``--fit-material`` the fitted slab misses
+  the sound area's own curve by 2.1 % (in-plane flow, not a loss): still no OK wall.
 - Plexiglas (5 mm PMMA, step heating), ``--excitation step --diffusivity-m2s 1.1e-7`` with a
   sound strip as the reference of known 5 mm: each hole centre's depth within 15 % of 1, 2,
   3 mm and in that order [1.14, 2.02, 3.14 mm]; the same without --reference (the sound area
@@ -103,6 +104,10 @@ def test_example_data2_is_honestly_unresolved(shared_data: Path, tmp_path: Path)
     assert _iou(defects, mask) > 0.13
     assert _auc(np.load(tmp_path / "defect_score.npy"), mask) > 0.795
     assert _sound_flagged(tmp_path, ~mask) < 0.015
+    # with losses fitted on the sound area the best 1-D fit still misses its own curve by
+    # > 2 % [2.1 %; wall 4.02 mm, +6 %]: still no OK wall, the fit's misfit in the summary
+    fitted = _run(src, tmp_path / "fit", "--diffusivity-m2s", ALPHA_HOST, "--fit-material")
+    assert fitted["thickness"]["ok"] == 0 and fitted["material"]["fit_misfit"] > 0.02
 
 
 def test_plexiglas_hole_depths(shared_data: Path, tmp_path: Path) -> None:
