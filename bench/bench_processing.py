@@ -52,6 +52,18 @@ CASES: list[tuple[str, str, list[str], str]] = [
     ),
     ("example-data2.hdf5", "3.8 mm plate", ["--diffusivity-m2s", ALPHA_HOST], "sim"),
     (
+        "example-data2.hdf5",
+        "3.8 mm plate",
+        ["--diffusivity-m2s", ALPHA_HOST, "--fit-material"],
+        "sim",
+    ),
+    (
+        "sample32x32.mat",
+        "holes 1/2/3 mm",
+        ["--excitation", "step", "--diffusivity-m2s", "1.1e-7", "--nominal-thickness-m", "5e-3"],
+        "pmma",
+    ),
+    (
         "sample32x32.mat",
         "holes 1/2/3 mm",
         [
@@ -131,6 +143,7 @@ def _cli_row(name: str, truth: str, args: list[str], kind: str) -> str:
         z = np.load(out / "thickness_m.npy")
         flags = np.load(out / "flags.npy")
         defects = np.load(out / "defects.npy")
+        score = np.load(out / "defect_score.npy")
     ref_s = _plain_fft_seconds(path)
     reasons = ", ".join(f"{k} {v}" for k, v in summary["thickness"]["reasons"].items())
     if kind == "sim":
@@ -138,12 +151,20 @@ def _cli_row(name: str, truth: str, args: list[str], kind: str) -> str:
             mask = np.asarray(h5["GroundTruth/DefectMask"][()]) > 0
         sound = z[~mask]
         med = np.nanmedian(sound) * 1e3 if np.isfinite(sound).any() else float("nan")
-        result = f"sound {med:.4g} mm ({np.isfinite(sound).mean():.0%} resolved)"
-        iou = f"{_iou(defects, mask):.3f}"
+        ok = flags[~mask] == 0
+        result = f"sound {med:.4g} mm ({ok.mean():.0%} ok)"
+        iou = f"{_iou(defects, mask):.3f} (AUC {_auc(score, mask):.3f})"
         flagged = f"{np.isin(flags[~mask], (1, 2)).mean():.2%}"
     else:
         depths = [np.nanmedian(z[12:20, 32 * t + 12 : 32 * t + 20]) * 1e3 for t in range(3)]
-        result = "hole centres " + " / ".join(f"{d:.3g}" for d in depths) + " mm"
+        errs = [d / (t + 1) - 1 for t, d in enumerate(depths)]
+        result = (
+            "hole centres "
+            + " / ".join(f"{d:.3g}" for d in depths)
+            + " mm ("
+            + " / ".join(f"{e:+.0%}" for e in errs)
+            + ")"
+        )
         iou, flagged = f"{len(summary['defects']['regions'])} regions", "n/a"
     return (
         f"| {name} | {truth} | `{' '.join(args)}` | {result} | {iou} | {flagged} | {reasons} | "
@@ -223,7 +244,8 @@ def _peer_rows() -> tuple[list[str], list[str]]:
 def run() -> str:
     lines = ["## Processing on the shared thermography files (through `thermoplan analyse`)", ""]
     lines += [
-        "| file | truth | options | result | defect IoU | sound flagged thin/defect | reasons | time |",
+        "| file | truth | options | result | defect IoU (AUC) | sound flagged thin/defect | "
+        "reasons | time |",
         "|---|---|---|---|---|---|---|---|",
     ]
     lines += [_cli_row(*case) for case in CASES]

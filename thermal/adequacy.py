@@ -80,6 +80,29 @@ def _curves(forward: Forward, grid_m: np.ndarray, times_s: np.ndarray) -> np.nda
     return np.stack([np.asarray(forward(float(z), times_s), dtype=np.float64) for z in grid_m])
 
 
+def _block_misfit(
+    data: np.ndarray, z: np.ndarray, noise: np.ndarray, grid: np.ndarray, curves: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Misfit, amplitude and relative noise (p,) of pixels ``data`` (p, n) at walls ``z`` (p,),
+    their curves interpolated from ``curves`` (m, n) on ``grid`` (m,)."""
+    zc = np.clip(z, grid[0], grid[-1])
+    j = np.clip(np.searchsorted(grid, zc) - 1, 0, grid.size - 2)
+    t = ((zc - grid[j]) / (grid[j + 1] - grid[j]))[:, None]
+    g = (1.0 - t) * curves[j] + t * curves[j + 1]
+    # Relative to the model, sample by sample: the ratio T / g is the pixel's unknown
+    # energy wherever the model holds, so its spread is the misfit (uniform in time, so
+    # the late frames, where losses and lateral flow show, count as much as the peak).
+    late = g > 1e-9 * g.max(axis=1, keepdims=True)
+    safe = np.where(late, g, 1.0)
+    ratio = np.where(late, data / safe, np.nan)
+    a = np.nanmean(ratio, axis=1)
+    rel = ratio / a[:, None] - 1.0
+    rel_noise = noise[:, None] / np.abs(a[:, None] * safe)
+    misfit = np.sqrt(np.nanmean(rel * rel, axis=1))
+    noise_rms = np.sqrt(np.nanmean(np.where(late, rel_noise, np.nan) ** 2, axis=1))
+    return misfit, a, noise_rms
+
+
 def model_adequacy(
     frames: np.ndarray,
     times_s: np.ndarray,
@@ -125,26 +148,11 @@ def model_adequacy(
         ok = np.isfinite(zb)
         if not ok.any():
             continue
-        zc = np.clip(zb[ok], grid[0], grid[-1])
-        j = np.clip(np.searchsorted(grid, zc) - 1, 0, grid.size - 2)
-        t = ((zc - grid[j]) / (grid[j + 1] - grid[j]))[:, None]
-        g = (1.0 - t) * curves[j] + t * curves[j + 1]
-        data = block[ok]
-        # Relative to the model, sample by sample: the ratio T / g is the pixel's unknown
-        # energy wherever the model holds, so its spread is the misfit (uniform in time, so
-        # the late frames, where losses and lateral flow show, count as much as the peak).
-        late = g > 1e-9 * g.max(axis=1, keepdims=True)
-        safe = np.where(late, g, 1.0)
-        ratio = np.where(late, data / safe, np.nan)
-        a = np.nanmean(ratio, axis=1)
-        rel = ratio / a[:, None] - 1.0
-        rel_noise = noise[sl][ok][:, None] / np.abs(a[:, None] * safe)
         idx = np.flatnonzero(ok) + i0
-        misfit[idx] = np.sqrt(np.nanmean(rel * rel, axis=1))
-        amp[idx] = a
-        above_noise[idx] = misfit[idx] > noise_factor * np.sqrt(
-            np.nanmean(np.where(late, rel_noise, np.nan) ** 2, axis=1)
+        misfit[idx], amp[idx], rel_noise = _block_misfit(
+            block[ok], zb[ok], noise[sl][ok], grid, curves
         )
+        above_noise[idx] = misfit[idx] > noise_factor * rel_noise
     fails = above_noise & (misfit > max_misfit)
     return Adequacy(
         misfit=misfit.reshape(h, w),

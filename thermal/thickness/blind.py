@@ -179,6 +179,38 @@ def _c1_thickness(fb: np.ndarray, diffusivity: float, c1: float) -> np.ndarray:
         return c1 * np.sqrt(diffusivity / (np.pi * fb))
 
 
+def _reference(
+    result: PPTResult,
+    reference: tuple[int, int, int, int] | None,
+    reference_phase_rad: np.ndarray | None,
+) -> np.ndarray:
+    """The reference phase (n_freq,) rad: given, or the median of the sound box."""
+    if reference_phase_rad is None:
+        if reference is None:
+            raise AnalysisError("give reference (a sound area box) or reference_phase_rad")
+        reference_phase_rad = reference_phase(result, reference)
+    ref = np.asarray(reference_phase_rad, dtype=np.float64)
+    if ref.shape != (result.freqs_hz.size,):
+        raise AnalysisError(
+            f"reference_phase_rad must have shape ({result.freqs_hz.size},); got {ref.shape}"
+        )
+    return ref
+
+
+def _band(
+    result: PPTResult, valid_bins: np.ndarray | None, max_noise_rad: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Bins used (n_freq,) bool, their phase noise (n_freq,) rad, and the search's end bin."""
+    n_freq = result.freqs_hz.size
+    keep = np.ones(n_freq, dtype=bool) if valid_bins is None else np.asarray(valid_bins, bool)
+    if keep.shape != (n_freq,):
+        raise AnalysisError(f"valid_bins must have shape ({n_freq},); got {keep.shape}")
+    noise = np.where(keep, phase_noise(result.phase), 0.0)  # skipped bins never end the band
+    quiet = int(np.argmin(noise[1:])) + 1  # the lowest bins can be noisier than the middle
+    noisy = np.flatnonzero(noise[quiet:] > max_noise_rad)
+    return keep, noise, int(noisy[0] + quiet) if noisy.size else n_freq
+
+
 def blind_frequency_thickness(
     result: PPTResult,
     diffusivity_m2s: float,
@@ -222,24 +254,10 @@ def blind_frequency_thickness(
     if not diffusivity_m2s > 0 or not c1 > 0:
         raise AnalysisError(f"diffusivity_m2s and c1 must be > 0; got {diffusivity_m2s}, {c1}")
     lim = limits or ThicknessLimits()
-    if reference_phase_rad is None:
-        if reference is None:
-            raise AnalysisError("give reference (a sound area box) or reference_phase_rad")
-        reference_phase_rad = reference_phase(result, reference)
-    ref = np.asarray(reference_phase_rad, dtype=np.float64)
-    if ref.shape != (result.freqs_hz.size,):
-        raise AnalysisError(
-            f"reference_phase_rad must have shape ({result.freqs_hz.size},); got {ref.shape}"
-        )
+    ref = _reference(result, reference, reference_phase_rad)
     n_freq, h, w = result.phase.shape
     contrast = wrap_phase(result.phase.reshape(n_freq, -1) - ref[:, None])
-    keep = np.ones(n_freq, dtype=bool) if valid_bins is None else np.asarray(valid_bins, bool)
-    if keep.shape != (n_freq,):
-        raise AnalysisError(f"valid_bins must have shape ({n_freq},); got {keep.shape}")
-    noise = np.where(keep, phase_noise(result.phase), 0.0)  # skipped bins never end the band
-    quiet = int(np.argmin(noise[1:])) + 1  # the lowest bins can be noisier than the middle
-    noisy = np.flatnonzero(noise[quiet:] > max_noise_rad)
-    n_valid = int(noisy[0] + quiet) if noisy.size else n_freq
+    keep, noise, n_valid = _band(result, valid_bins, max_noise_rad)
     fb, step = blind_frequency(
         contrast,
         result.freqs_hz,
