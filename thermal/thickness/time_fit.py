@@ -34,6 +34,43 @@ def _refine(cost: np.ndarray, j: np.ndarray, grid: np.ndarray) -> np.ndarray:
     return np.asarray(grid[jj] + np.clip(shift, -1.0, 1.0) * step)
 
 
+def _amplitudes(
+    frames: np.ndarray, curves: np.ndarray, early_frames: int, smoothing_px: float
+) -> np.ndarray:
+    """Per-pixel amplitude ``A`` (h*w,): the early-frame sum over the model's (median wall)."""
+    early = slice(1, early_frames + 1)
+    ref_early = float(np.median(curves[:, early].sum(axis=1)))
+    if not ref_early > 0:
+        raise AnalysisError("the model does not rise over the early frames: no amplitude")
+    early_sum = np.asarray(frames[early], dtype=np.float64).sum(axis=0)
+    amp_map = (
+        ndimage.gaussian_filter(early_sum, smoothing_px, mode="nearest")
+        if smoothing_px > 0
+        else early_sum
+    )
+    return np.asarray(amp_map.ravel() / ref_early)
+
+
+def _fit(
+    flat: np.ndarray, amp_all: np.ndarray, curves: np.ndarray, grid: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Best wall (p,) m and relative residual (p,) of pixels ``flat`` (n, p) scaled by 1/A."""
+    n, p = flat.shape
+    g2 = (curves * curves).mean(axis=1)
+    z = np.empty(p)
+    rel = np.empty(p)
+    for i0 in range(0, p, _PIXELS_PER_BLOCK):
+        sl = slice(i0, min(i0 + _PIXELS_PER_BLOCK, p))
+        data = np.asarray(flat[:, sl], dtype=np.float64).T
+        amp = amp_all[sl]
+        norm = data / np.where(amp > 0, amp, 1.0)[:, None]
+        cost = (norm * norm).mean(axis=1)[:, None] - 2.0 * (norm @ curves.T) / n + g2[None]
+        j = np.argmin(cost, axis=1)
+        z[sl] = _refine(cost, j, grid)
+        rel[sl] = np.sqrt(np.maximum(cost[np.arange(j.size), j], 0.0) / np.maximum(g2[j], 1e-300))
+    return z, rel
+
+
 def time_domain_thickness(
     frames: np.ndarray,
     times_s: np.ndarray,
@@ -69,30 +106,8 @@ def time_domain_thickness(
     if grid.size < 3 or n < early_frames + 2:
         raise AnalysisError("time-domain fit needs >= 3 thicknesses and > early_frames frames")
     curves = np.stack([np.asarray(forward(float(z), times_s), np.float64) for z in grid])
-    early = slice(1, early_frames + 1)
-    ref_early = float(np.median(curves[:, early].sum(axis=1)))
-    if not ref_early > 0:
-        raise AnalysisError("the model does not rise over the early frames: no amplitude")
-    g2 = (curves * curves).mean(axis=1)
-    flat = frames.reshape(n, -1)
-    early_sum = np.asarray(frames[early], dtype=np.float64).sum(axis=0)
-    amp_map = (
-        ndimage.gaussian_filter(early_sum, amplitude_smoothing_px, mode="nearest")
-        if amplitude_smoothing_px > 0
-        else early_sum
-    )
-    amp_all = amp_map.ravel() / ref_early
-    z = np.empty(h * w)
-    rel = np.empty(h * w)
-    for i0 in range(0, h * w, _PIXELS_PER_BLOCK):
-        sl = slice(i0, min(i0 + _PIXELS_PER_BLOCK, h * w))
-        data = np.asarray(flat[:, sl], dtype=np.float64).T
-        amp = amp_all[sl]
-        norm = data / np.where(amp > 0, amp, 1.0)[:, None]
-        cost = (norm * norm).mean(axis=1)[:, None] - 2.0 * (norm @ curves.T) / n + g2[None]
-        j = np.argmin(cost, axis=1)
-        z[sl] = _refine(cost, j, grid)
-        rel[sl] = np.sqrt(np.maximum(cost[np.arange(j.size), j], 0.0) / np.maximum(g2[j], 1e-300))
+    amp_all = _amplitudes(frames, curves, early_frames, amplitude_smoothing_px)
+    z, rel = _fit(frames.reshape(n, -1), amp_all, curves, grid)
     reasons = np.zeros(h * w, dtype=np.uint8)
     reasons[z <= grid[0]] = Reason.TABLE_LOW
     reasons[z >= grid[-1]] = Reason.TABLE_HIGH
