@@ -103,6 +103,20 @@ def _fit_block(
     return z, std, np.sqrt(res / np.where(wsum > 0, wsum, 1.0))
 
 
+def _matched_table(result: PPTResult, table: PhaseTable) -> PhaseTable:
+    """``table`` cut to the bins the PPT result holds, checked to be the same bins."""
+    k = min(table.freqs_hz.size, result.freqs_hz.size - 1)  # a PPT cut by max_freq_hz is fine
+    if k < 2:
+        raise AnalysisError("the PPT result holds fewer than 2 non-DC bins for the fit")
+    table = PhaseTable(table.thicknesses_m, table.phase_rad[:, :k], table.freqs_hz[:k])
+    if not np.allclose(result.freqs_hz[1 : k + 1], table.freqs_hz):
+        raise AnalysisError(
+            "phase table frequencies do not match the PPT result: build the table with the same "
+            "window length, frame interval, zero padding and window"
+        )
+    return table
+
+
 def model_thickness(
     result: PPTResult,
     table: PhaseTable,
@@ -119,15 +133,8 @@ def model_thickness(
     ``1 / (1 + (std / (target_rel_std * z))^2)``: 0.5 when the 1-sigma equals the target.
     """
     lim = limits or ThicknessLimits()
-    k = min(table.freqs_hz.size, result.freqs_hz.size - 1)  # a PPT cut by max_freq_hz is fine
-    if k < 2:
-        raise AnalysisError("the PPT result holds fewer than 2 non-DC bins for the fit")
-    table = PhaseTable(table.thicknesses_m, table.phase_rad[:, :k], table.freqs_hz[:k])
-    if not np.allclose(result.freqs_hz[1 : k + 1], table.freqs_hz):
-        raise AnalysisError(
-            "phase table frequencies do not match the PPT result: build the table with the same "
-            "window length, frame interval, zero padding and window"
-        )
+    table = _matched_table(result, table)
+    k = table.freqs_hz.size
     _, h, w = result.phase.shape
     phase = result.phase[1 : k + 1].reshape(k, -1)
     mid = table.phase_rad[table.phase_rad.shape[0] // 2]
@@ -152,11 +159,9 @@ def model_thickness(
     bad = reasons >= Reason.NO_CONTRAST
     confidence = np.where(bad, 0.0, np.nan_to_num(confidence))
     z = np.where(bad, np.nan, z)
-    params = {
-        "grid_min_m": float(grid[0]),
-        "grid_max_m": float(grid[-1]),
-        "grid_size": int(grid.size),
-        "bins": int(k),
+    params = {"grid_min_m": float(grid[0]), "grid_max_m": float(grid[-1])}
+    params |= {"grid_size": int(grid.size), "bins": int(k)}
+    params |= {
         "max_freq_hz": float(table.freqs_hz[-1]),
         "median_residual_rad": float(np.median(rms)),
     }
