@@ -470,6 +470,36 @@ def _thickness(
     return _beyond_window(tm, material.diffusivity_m2s, float(seq.times_s[-1])), c1, grid
 
 
+def _checked(
+    su: _Setup,
+    tm: ThicknessMap,
+    forward: Forward,
+    grid: np.ndarray,
+    defects: DefectMap,
+    material: Material,
+) -> tuple[ThicknessMap, Adequacy, DefectMap]:
+    """The adequacy check, the defects' depths (step) and the merged flags."""
+    seq, opts = su.seq, su.opts
+    # On the cooling where there is one: during the heating the pulse's exact shape, which
+    # no thickness changes, would dominate the residual.
+    adequacy = model_adequacy(
+        seq.frames[su.cool :],
+        seq.times_s[su.cool :],
+        tm.thickness_m,
+        forward,
+        grid,
+        max_misfit=opts.max_misfit,
+    )
+    if su.heating.heats_to_the_end:
+        defects = _depths_from_thickness(defects, tm)
+    # The fit's own residual on the sound curve is the energy balance of the whole record: on
+    # example-data2 (in-plane conductivity 16x the through-thickness one, so the ROI's late
+    # curve is lateral flow, not a loss) the best 1-D fit misses by 2.1 % and its wall is
+    # +6 to +8 %, so it is reported as model_misfit, not as a thickness.
+    sound_misfit = bool(material.fitted and (material.fit_misfit or 0.0) > opts.max_misfit)
+    return _merge_flags(tm, adequacy, defects, su.signal, sound_misfit), adequacy, defects
+
+
 def analyse(
     thermogram: Thermogram,
     options: AnalysisOptionsModel | None = None,
@@ -504,24 +534,7 @@ def analyse(
     report("thickness", 0.5, opts.method)
     tm, c1, grid = _thickness(su, res, material, forward, ppt_opts)
     report("adequacy", 0.8, "time-domain residual against the model")
-    # On the cooling where there is one: during the heating the pulse's exact shape, which
-    # no thickness changes, would dominate the residual.
-    adequacy = model_adequacy(
-        seq.frames[su.cool :],
-        seq.times_s[su.cool :],
-        tm.thickness_m,
-        forward,
-        grid,
-        max_misfit=opts.max_misfit,
-    )
-    if su.heating.heats_to_the_end:
-        defects = _depths_from_thickness(defects, tm)
-    # The fit's own residual on the sound curve is the energy balance of the whole record: on
-    # example-data2 (in-plane conductivity 16x the through-thickness one, so the ROI's late
-    # curve is lateral flow, not a loss) the best 1-D fit misses by 2.1 % and its wall is
-    # +6 to +8 %, so it is reported as model_misfit, not as a thickness.
-    sound_misfit = bool(material.fitted and (material.fit_misfit or 0.0) > opts.max_misfit)
-    tm = _merge_flags(tm, adequacy, defects, su.signal, sound_misfit)
+    tm, adequacy, defects = _checked(su, tm, forward, grid, defects, material)
     k = _display(res, tm)
     report("done", 1.0, "analysis finished")
     return AnalysisResult(

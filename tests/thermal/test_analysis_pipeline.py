@@ -131,7 +131,7 @@ def test_cli_writes_arrays_pngs_and_summary(tmp_path: Path, rng: np.random.Gener
         (["--excitation", "laser"], "--excitation"),
         (["--diffusivity-m2s", "-1"], "--diffusivity-m2s"),
         (["--model", "slab"], "--diffusivity-m2s"),
-        (["--nominal-thickness-m", "0.002", "--diffusivity-m2s", "4e-7"], "--nominal-thickness-m"),
+        (["--nominal-thickness-m", "0.002"], "--nominal-thickness-m"),  # paper laminate: no slab
     ],
 )
 def test_cli_errors_name_the_flag(
