@@ -288,12 +288,11 @@ def log_slope_images(
     frames, t = frames[after], t[after]
     if t.size < 2:
         raise AnalysisError("the defect image needs >= 2 frames at times after the heating start")
-    last = int(np.searchsorted(t, t[-1] / ratio, side="right")) - 1
-    if last < 0:
-        raise AnalysisError(
-            f"the defect image needs a window spanning a factor {ratio:g} in time; "
-            f"got {t[0]:.3g}-{t[-1]:.3g} s"
-        )
+    # A short window (a long pulse's few seconds of cooling) gets the widest step it holds.
+    ratio = min(ratio, float(t[-1] / t[0]))
+    if not ratio > 1.0:
+        raise AnalysisError("the defect image needs frames at two different times")
+    last = max(0, int(np.searchsorted(t, t[-1] / ratio, side="right")) - 1)
     start = np.unique(np.geomspace(1, last + 1, count).astype(int) - 1)
     end = np.minimum(np.searchsorted(t, ratio * t[start]), t.size - 1)
     med = np.abs(np.median(np.asarray(frames[end], dtype=np.float64), axis=(1, 2)))

@@ -3,8 +3,8 @@ into a thickness map, the maps go onto the mesh (per face, the pose of highest e
 paper's rule), and the result is scored against the part's truth.
 
 The frame-wide defect call (``face_defect``) is made in each view's image, then mapped like
-the wall: a pixel is a call when its wall is resolved (the analysis flags it ok or thin, not
-unresolved), its view sees the face at an emissivity of at least ``MIN_CALL_EMISSIVITY``,
+the wall: a pixel is a call when its wall is resolved (the analysis flags it ok, thin or defect,
+not unresolved), its view sees the face at an emissivity of at least ``MIN_CALL_EMISSIVITY``,
 its wall is below ``DEFECT_WALL_FRACTION`` of the CAD's nominal wall there, and it belongs
 to a group of at least ``MIN_CALL_PIXELS`` such pixels (8-connected). A face takes the call
 of the view it takes its wall from. The analysis' own defect map (thermal.defects, against
@@ -28,7 +28,7 @@ from service.twin.evaluate import DefectScore, Table2Row, score_defect, table2_r
 from thermal.analysis import analyse
 from thermal.mapping import CameraView, MeshMap, map_to_mesh, pixel_faces
 from thermal.thermogram import Thermogram
-from thermal.thickness import THIN
+from thermal.thickness import UNRESOLVED
 
 __all__ = [
     "DEFECT_WALL_FRACTION",
@@ -91,10 +91,11 @@ def _analysed(
     thermogram: Thermogram, options: AnalysisOptionsModel
 ) -> tuple[np.ndarray, np.ndarray]:
     """The analysis' resolved wall (h, w) m (NaN where unresolved) and defect map (h, w)
-    bool; the one call into the processing."""
+    bool; the one call into the processing. A pixel the analysis flags defect keeps its
+    number: there it is the depth of the defect layer, which the wall rule calls."""
     result = analyse(thermogram, options)
     tm = result.thickness
-    resolved = tm.flags <= THIN
+    resolved = tm.flags != UNRESOLVED
     wall = np.where(resolved, np.asarray(tm.thickness_m, dtype=np.float64), np.nan)
     return wall, np.asarray(result.defects.defects, dtype=bool)
 
