@@ -75,9 +75,11 @@ class AnalysisOptionsModel(Frozen):
         default=None,
         gt=0,
         description="Known wall thickness of the sound reference, m. With fit_material the "
-        "diffusivity is fitted from it (alpha = L^2 / tau); with reference (and no fit) the "
-        "reference's own curve becomes the model's input, so the lamp's real time course "
-        "(warm-up, drift over a long step) is taken from the data, not assumed.",
+        "diffusivity is fitted from it (alpha = L^2 / tau); without it the sound area's own "
+        "curve becomes the model's input, so the lamp's real time course (warm-up, drift over "
+        "a long step) is taken from the data, not assumed. The sound area is the reference "
+        "box, or found automatically (thermal.analysis.sound_area: pixels with signal, off "
+        "the defects, with the typical late rise).",
     )
     c1: float | None = Field(
         default=None,
@@ -94,8 +96,8 @@ class AnalysisOptionsModel(Frozen):
     reference: tuple[int, int, int, int] | None = Field(
         default=None,
         description="Sound reference area (x0, y0, x1, y1) in pixels, exclusive ends; "
-        "default: reference-free (the model's semi-infinite phase), and for defects and the "
-        "material fit the sound area estimated automatically.",
+        "default: reference-free (the model's semi-infinite phase), and for defects, the "
+        "material fit and nominal_thickness_m the sound area found automatically.",
     )
     cold_frames: int = Field(default=40, ge=0, description="Cold frames averaged (40).")
     window: Literal["auto", "cooling", "from_pulse_start"] = Field(
@@ -141,14 +143,22 @@ class AnalysisOptionsModel(Frozen):
         "0.02: the simulated plates of pyThermoNDT fit to 1.0-1.7 %, the one with losses "
         "(example-data2) misfits by 2.6-3.2 %.",
     )
+    defect_image: Literal["log_slope", "phase"] = Field(
+        default="log_slope",
+        description="Image the defect rule scores (thermal.defects): 'log_slope' (default), "
+        "d ln T / d ln t over a factor 2 in time at the time of maximum contrast (a defect "
+        "holding the heat cools more slowly; independent of absorbed energy and emissivity; "
+        "on pyThermoNDT's example-data2 AUC 0.98 where the phase's FE mesh pattern gives "
+        "0.66); 'phase', the plain FFT phase at bin 1 (pyThermoNDT's image).",
+    )
     defect_threshold: float = Field(
         default=3.0,
         gt=0,
-        description="Defect rule: robust z of the phase delay against the sound area above "
-        "this is a defect (3: 0.13 % of a Gaussian sound area).",
+        description="Defect rule: robust z of the image against the sound area above this is "
+        "a defect (3: 0.13 % of a Gaussian sound area; a region also needs a 5-sigma peak).",
     )
     defect_smoothing_px: float = Field(
-        default=3.0, ge=0, description="Gaussian smoothing of the defect phase image, px."
+        default=3.0, ge=0, description="Gaussian smoothing of the defect image, px."
     )
 
 
@@ -236,7 +246,11 @@ class DefectSummaryModel(Frozen):
 
     pixels: int
     threshold: float
-    bin_freq_hz: float = Field(description="Frequency of the phase image scored, Hz.")
+    image: Literal["log_slope", "phase"] = Field(description="The image scored.")
+    bin_freq_hz: float | None = Field(description="Frequency of the phase image, Hz (phase).")
+    time_s: float | None = Field(
+        description="Start time of the slope image since the heating start, s (log_slope)."
+    )
     reference: Literal["box", "estimated"]
     regions: list[DefectRegionModel]
 

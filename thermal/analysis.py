@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy import ndimage
 
 from api_schemas.analysis import (
     AnalysisOptionsModel,
@@ -28,7 +29,7 @@ from api_schemas.analysis import (
     PulseModel,
     ThicknessSummaryModel,
 )
-from thermal.adequacy import Adequacy, model_adequacy
+from thermal.adequacy import MIN_SNR, Adequacy, model_adequacy, signal_to_noise
 from thermal.analysis_options import (
     Extension,
     Material,
@@ -39,7 +40,13 @@ from thermal.analysis_options import (
     resolved_material,
     resolved_window,
 )
-from thermal.defects import DefectMap, DefectOptions, detect_defects
+from thermal.defects import (
+    DefectMap,
+    DefectOptions,
+    detect_defects,
+    detect_defects_in_time,
+    with_depths,
+)
 from thermal.errors import AnalysisError
 from thermal.heating import Heating
 from thermal.material_fit import SlabParameters, fit_slab
@@ -65,7 +72,7 @@ from thermal.thickness import (
 )
 from thermal.thickness.time_fit import time_domain_thickness
 
-__all__ = ["AnalysisResult", "analyse"]
+__all__ = ["AnalysisResult", "analyse", "sound_area"]
 
 Progress = Callable[[str, float, str], None]
 
@@ -142,7 +149,9 @@ class AnalysisResult:
             defects=DefectSummaryModel(
                 pixels=int(self.defects.defects.sum()),
                 threshold=self.options.defect_threshold,
-                bin_freq_hz=self.defects.bin_freq_hz,
+                image=self.defects.image,
+                bin_freq_hz=_finite_or_none(self.defects.bin_freq_hz),
+                time_s=_finite_or_none(self.defects.time_s),
                 reference="box" if self.options.reference is not None else "estimated",
                 regions=[
                     DefectRegionModel(pixels=r.pixels, centroid_px=r.centroid_px, depth_m=r.depth_m)
@@ -156,15 +165,14 @@ class AnalysisResult:
         )
 
 
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
 def _check(opts: AnalysisOptionsModel) -> None:
     if opts.grid_min_m >= opts.grid_max_m:
         raise AnalysisError(
             f"--grid-min-m ({opts.grid_min_m}) must be below --grid-max-m ({opts.grid_max_m})"
-        )
-    if opts.nominal_thickness_m is not None and not (opts.fit_material or opts.reference):
-        raise AnalysisError(
-            "--nominal-thickness-m needs --fit-material or --reference (the sound area it is "
-            "the thickness of)"
         )
 
 
@@ -289,14 +297,24 @@ def _depths_from_thickness(defects: DefectMap, tm: ThicknessMap) -> DefectMap:
     return replace(defects, regions=tuple(regions))
 
 
-def _merge_flags(tm: ThicknessMap, adequacy: Adequacy, defects: DefectMap) -> ThicknessMap:
-    """Misfitting pixels become unresolved; detected defects override every flag."""
+def _merge_flags(
+    tm: ThicknessMap,
+    adequacy: Adequacy,
+    defects: DefectMap,
+    signal: np.ndarray,
+    sound_misfit: bool,
+) -> ThicknessMap:
+    """Misfitting pixels become unresolved (every pixel when the fitted model misses the
+    sound area's own curve: no wall it gives can be trusted); detected defects override
+    every flag; pixels without signal are unresolved whatever else was found."""
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
-    misfit = adequacy.fails & (reasons < Reason.NO_CONTRAST)
+    misfit = (adequacy.fails | sound_misfit) & (reasons < Reason.NO_CONTRAST)
     flags[misfit] = UNRESOLVED
     reasons[misfit] = Reason.MODEL_MISFIT
     flags[defects.defects] = DEFECT
     reasons[defects.defects] = Reason.DEFECT_CONTRAST
+    flags[~signal] = UNRESOLVED
+    reasons[~signal] = Reason.NO_SIGNAL
     return tm.with_flags(flags, reasons)
 
 
@@ -323,6 +341,7 @@ class _Setup:
     c1: float
     f_max_hz: float
     cool: int  # first frame of the cooling inside the window (0: the window is the cooling)
+    signal: np.ndarray  # (h, w) bool: the rise is above the pixel's noise (thermal.adequacy)
 
 
 def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
@@ -347,44 +366,84 @@ def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
     cool = seq.pulse.end_index - seq.pulse.start_index if window == "from_pulse_start" else 0
     if seq.frames.shape[0] - cool < 8:
         cool = 0
-    return _Setup(opts, heating, window, resolved_extension(opts, window), seq, c1, f_max, cool)
+    signal = signal_to_noise(seq.frames) >= MIN_SNR
+    ext = resolved_extension(opts, window)
+    return _Setup(opts, heating, window, ext, seq, c1, f_max, cool, signal)
 
 
 def _defects(su: _Setup, alpha: float) -> DefectMap:
-    """The detector on the plain FFT of the cooling (the peer's image): a window from the
-    pulse start would add the heating's own phase to every pixel."""
+    """The detector on the cooling (thermal.defects): the contrast image by default, or the
+    plain FFT phase (the peer's image; a window from the pulse start would add the heating's
+    own phase to every pixel). Depths from the plain FFT's phase contrast either way."""
     opts, seq = su.opts, su.seq
     plain = ppt(
         seq.frames[su.cool :], seq.dt_s, PPTOptions(max_freq_hz=su.f_max_hz, window=opts.fft_window)
     )
-    return detect_defects(
-        plain,
-        reference=opts.reference,
-        options=DefectOptions(
-            smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold
-        ),
-        diffusivity_m2s=None if su.heating.heats_to_the_end else alpha,
-        c1=resolved_c1(opts, "cooling") if su.cool or su.window == "cooling" else su.c1,
-    )
+    dopts = DefectOptions(smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold)
+    if opts.defect_image == "phase":
+        found = detect_defects(plain, reference=opts.reference, options=dopts, valid=su.signal)
+    else:
+        found = detect_defects_in_time(
+            seq.frames[su.cool :],
+            seq.times_s[su.cool :],
+            reference=opts.reference,
+            options=dopts,
+            valid=su.signal,
+        )
+    if su.heating.heats_to_the_end:
+        return found  # depths from the thickness map (_depths_from_thickness)
+    c1 = resolved_c1(opts, "cooling") if su.cool or su.window == "cooling" else su.c1
+    return with_depths(found, plain, opts.reference, alpha, c1)
+
+
+def sound_area(seq: CoolingSequence, signal: np.ndarray, defects: DefectMap) -> np.ndarray:
+    """The sound area (h, w) bool found automatically (when no --reference is given).
+
+    Rule: the pixels with signal, outside every defect region grown by 3 px, whose late rise
+    (mean of the last tenth of the window) lies within 1.5 robust sigma (1.4826 MAD) of the
+    median late rise of those pixels. The late rise separates what the detector may miss
+    (a deep hole, a thinner wall, an unheated edge: each heats or cools the wall behind it
+    to a different plateau) from the typical wall; the median curve over the area is then the
+    sound curve, whatever strip a user would have picked.
+    """
+    grown = ndimage.binary_dilation(defects.defects, iterations=3)
+    candidate = signal & ~grown
+    n = seq.frames.shape[0]
+    late = np.asarray(seq.frames[n - max(1, n // 10) :], dtype=np.float64).mean(axis=0)
+    values = late[candidate]
+    if values.size < 10:
+        raise AnalysisError(
+            "no sound area found (fewer than 10 pixels with signal outside the defects); "
+            "give --reference x0,y0,x1,y1"
+        )
+    med = float(np.median(values))
+    sigma = 1.4826 * float(np.median(np.abs(values - med))) + 1e-12
+    return np.asarray(candidate & (np.abs(late - med) <= 1.5 * sigma))
 
 
 def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Material, Forward]:
     """The material (given, or fitted on the sound area) and the forward model of every stage."""
     opts = su.opts
     material = resolved_material(opts)
+    sound = (
+        _box_mask(shape, opts.reference)
+        if opts.reference
+        else sound_area(su.seq, su.signal, defects)
+    )
     if opts.fit_material:
-        sound = _box_mask(shape, opts.reference) if opts.reference else ~defects.defects
         material = _fit_material(su.seq, su.heating, material, sound, opts)
-    if opts.reference is None or opts.nominal_thickness_m is None:
+    if opts.nominal_thickness_m is None:
         return material, material.forward(su.heating)
-    if opts.fit_material or material.model != "slab":
+    if opts.fit_material:
+        return material, material.forward(su.heating)  # the fit used the nominal thickness
+    if material.model != "slab":
         raise AnalysisError(
-            "--reference with --nominal-thickness-m makes the sound area the model's input; "
-            "it needs the slab (--diffusivity-m2s) and no --fit-material"
+            "--nominal-thickness-m without --fit-material makes the sound area's curve the "
+            "model's input; it needs the slab (--diffusivity-m2s)"
         )
     forward = reference_forward(
         su.seq.times_s,
-        _sound_curve(su.seq, _box_mask(shape, opts.reference)),
+        _sound_curve(su.seq, sound),
         material.diffusivity_m2s,
         opts.nominal_thickness_m,
     )
@@ -411,6 +470,36 @@ def _thickness(
     return _beyond_window(tm, material.diffusivity_m2s, float(seq.times_s[-1])), c1, grid
 
 
+def _checked(
+    su: _Setup,
+    tm: ThicknessMap,
+    forward: Forward,
+    grid: np.ndarray,
+    defects: DefectMap,
+    material: Material,
+) -> tuple[ThicknessMap, Adequacy, DefectMap]:
+    """The adequacy check, the defects' depths (step) and the merged flags."""
+    seq, opts = su.seq, su.opts
+    # On the cooling where there is one: during the heating the pulse's exact shape, which
+    # no thickness changes, would dominate the residual.
+    adequacy = model_adequacy(
+        seq.frames[su.cool :],
+        seq.times_s[su.cool :],
+        tm.thickness_m,
+        forward,
+        grid,
+        max_misfit=opts.max_misfit,
+    )
+    if su.heating.heats_to_the_end:
+        defects = _depths_from_thickness(defects, tm)
+    # The fit's own residual on the sound curve is the energy balance of the whole record: on
+    # example-data2 (in-plane conductivity 16x the through-thickness one, so the ROI's late
+    # curve is lateral flow, not a loss) the best 1-D fit misses by 2.1 % and its wall is
+    # +6 to +8 %, so it is reported as model_misfit, not as a thickness.
+    sound_misfit = bool(material.fitted and (material.fit_misfit or 0.0) > opts.max_misfit)
+    return _merge_flags(tm, adequacy, defects, su.signal, sound_misfit), adequacy, defects
+
+
 def analyse(
     thermogram: Thermogram,
     options: AnalysisOptionsModel | None = None,
@@ -430,7 +519,7 @@ def analyse(
     su = _setup(thermogram, opts)
     seq = su.seq
     report("preprocess", 0.0, f"{su.heating.kind} heating, {su.window} window")
-    report("defects", 0.1, "phase contrast against the sound area")
+    report("defects", 0.1, f"{opts.defect_image} against the sound area")
     defects = _defects(su, resolved_material(opts).diffusivity_m2s)
     report("material", 0.2, "fitted on the sound area" if opts.fit_material else "as given")
     material, forward = _model(su, defects, thermogram.shape)
@@ -445,19 +534,7 @@ def analyse(
     report("thickness", 0.5, opts.method)
     tm, c1, grid = _thickness(su, res, material, forward, ppt_opts)
     report("adequacy", 0.8, "time-domain residual against the model")
-    # On the cooling where there is one: during the heating the pulse's exact shape, which
-    # no thickness changes, would dominate the residual.
-    adequacy = model_adequacy(
-        seq.frames[su.cool :],
-        seq.times_s[su.cool :],
-        tm.thickness_m,
-        forward,
-        grid,
-        max_misfit=opts.max_misfit,
-    )
-    if su.heating.heats_to_the_end:
-        defects = _depths_from_thickness(defects, tm)
-    tm = _merge_flags(tm, adequacy, defects)
+    tm, adequacy, defects = _checked(su, tm, forward, grid, defects, material)
     k = _display(res, tm)
     report("done", 1.0, "analysis finished")
     return AnalysisResult(

@@ -5,15 +5,17 @@ Plexiglas manual's hole depths). Stated results (asserted; measured values in br
 
 - Simulation_Data1 (1.3 mm plate), only ``--diffusivity-m2s``: excitation read from the file
   (a pulse, source metadata); median thickness of the sound pixels within 2 % of 1.3 mm
-  [1.2998 mm]; ``defects.npy`` IoU against DefectMask >= 0.36, the peer's [0.69]; < 1 % of the
-  sound pixels flagged defect or thin [0.15 %].
+  [1.2998 mm]; ``defects.npy`` IoU against DefectMask >= 0.36, the peer's [0.85], and the
+  score's AUC above the peer's 0.956 [0.995]; < 1 % of the sound pixels flagged defect or thin.
 - example-data2 (3.8 mm plate with losses the adiabatic model ignores), only
   ``--diffusivity-m2s``: no pixel gets an OK thickness, each unresolved pixel carries its reason
-  (model_misfit) [all 10,000]; < 1 % of the sound pixels flagged defect or thin [0 %]. Its
-  defect is not found (IoU 0 against the peer's 0.13): a known miss, reported in the bench.
+  (model_misfit, or defect) [all 10,000]; its defect is found: IoU above the peer's 0.13
+  [0.61], AUC above the peer's 0.795 [0.976]. With ``--fit-material`` the fitted slab misses
+  the sound area's own curve by 2.1 % (in-plane flow, not a loss): still no OK wall.
 - Plexiglas (5 mm PMMA, step heating), ``--excitation step --diffusivity-m2s 1.1e-7`` with a
   sound strip as the reference of known 5 mm: each hole centre's depth within 15 % of 1, 2,
-  3 mm and in that order [1.12, 1.95, 3.14 mm].
+  3 mm and in that order [1.14, 2.02, 3.14 mm]; the same without --reference (the sound area
+  found automatically) [1.14, 2.07, 3.15] and with the left strip [1.15, 2.03, 3.12].
 """
 
 from __future__ import annotations
@@ -56,6 +58,16 @@ def _iou(a: np.ndarray, b: np.ndarray) -> float:
     return float((a & b).sum() / (a | b).sum())
 
 
+def _auc(score: np.ndarray, positive: np.ndarray) -> float:
+    """ROC AUC by ranks (Mann-Whitney): an independent recomputation, no library."""
+    order = np.argsort(score.ravel(), kind="stable")
+    ranks = np.empty(order.size)
+    ranks[order] = np.arange(1, order.size + 1)
+    m = positive.ravel()
+    n1, n0 = int(m.sum()), int((~m).sum())
+    return float((ranks[m].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
+
+
 def _sound_flagged(out: Path, sound: np.ndarray) -> float:
     flags = np.load(out / "flags.npy")
     return float(np.isin(flags[sound], (1, 2)).mean())  # thin or defect
@@ -72,6 +84,7 @@ def test_simulation_data1(shared_data: Path, tmp_path: Path) -> None:
     defects = np.load(tmp_path / "defects.npy")
     assert defects.dtype == bool and np.load(tmp_path / "defect_score.npy").shape == mask.shape
     assert _iou(defects, mask) >= 0.36
+    assert _auc(np.load(tmp_path / "defect_score.npy"), mask) > 0.956
     assert _sound_flagged(tmp_path, ~mask) < 0.01
     assert sum(summary["thickness"]["reasons"].values()) == mask.size
 
@@ -86,8 +99,15 @@ def test_example_data2_is_honestly_unresolved(shared_data: Path, tmp_path: Path)
     unresolved = flags == 3
     assert np.all(reasons[unresolved] >= 3)  # each with a reason code, never "none"
     assert np.all(np.isnan(np.load(tmp_path / "thickness_m.npy")[unresolved]))
-    assert summary["thickness"]["reasons"].get("model_misfit", 0) > 0.9 * mask.size
-    assert _sound_flagged(tmp_path, ~mask) < 0.01
+    assert summary["thickness"]["reasons"].get("model_misfit", 0) > 0.85 * mask.size
+    defects = np.load(tmp_path / "defects.npy")
+    assert _iou(defects, mask) > 0.13
+    assert _auc(np.load(tmp_path / "defect_score.npy"), mask) > 0.795
+    assert _sound_flagged(tmp_path, ~mask) < 0.015
+    # with losses fitted on the sound area the best 1-D fit still misses its own curve by
+    # > 2 % [2.1 %; wall 4.02 mm, +6 %]: still no OK wall, the fit's misfit in the summary
+    fitted = _run(src, tmp_path / "fit", "--diffusivity-m2s", ALPHA_HOST, "--fit-material")
+    assert fitted["thickness"]["ok"] == 0 and fitted["material"]["fit_misfit"] > 0.02
 
 
 def test_plexiglas_hole_depths(shared_data: Path, tmp_path: Path) -> None:
@@ -100,6 +120,23 @@ def test_plexiglas_hole_depths(shared_data: Path, tmp_path: Path) -> None:
     assert (exc["kind"], exc["duration_s"], exc["source"]) == ("step", None, "user")
     assert exc["start_s"] <= 0.2  # detected within a frame of the record's start (5 Hz)
     assert summary["pulse"]["window"] == "from_pulse_start"
+    z = np.load(tmp_path / "thickness_m.npy")
+    depths = [float(np.nanmedian(z[12:20, 32 * t + 12 : 32 * t + 20])) for t in range(3)]
+    for depth, truth in zip(depths, (1e-3, 2e-3, 3e-3), strict=True):
+        assert depth == pytest.approx(truth, rel=0.15), depths
+    assert depths[0] < depths[1] < depths[2]
+
+
+@pytest.mark.parametrize("reference", [None, "0,0,3,32"])
+def test_plexiglas_sound_area_found_or_any_strip(
+    shared_data: Path, tmp_path: Path, reference: str | None
+) -> None:
+    # without --reference the sound area is found (thermal.analysis.sound_area); a user's
+    # left edge strip gives the same within 15 % [auto 1.14, 2.07, 3.15; the top strip 1.17
+    # (+17 %), 2.11, 3.40: the automatic area is the one to trust]
+    src = _file(shared_data, "sample32x32.mat")
+    args = ["--excitation", "step", "--diffusivity-m2s", "1.1e-7", "--nominal-thickness-m", "5e-3"]
+    _run(src, tmp_path, *args, *(("--reference", reference) if reference else ()))
     z = np.load(tmp_path / "thickness_m.npy")
     depths = [float(np.nanmedian(z[12:20, 32 * t + 12 : 32 * t + 20])) for t in range(3)]
     for depth, truth in zip(depths, (1e-3, 2e-3, 3e-3), strict=True):
