@@ -70,7 +70,10 @@ class Material:
             else (1e-4 if heating.kind == "flash" else _LONG_S)
         )
         exc = Excitation(pulse_s=pulse, lag_s=self.lag_s, enforce_bounds=False)
-        return quadrupole_forward(paper_cfrp(), exc, Boundary())
+        lam = paper_cfrp()
+        if self.diffusivity_m2s != lam.diffusivity_through_m2s:  # a given or fitted material
+            lam = lam.with_through_diffusivity(self.diffusivity_m2s)
+        return quadrupole_forward(lam, exc, Boundary())
 
     def to_schema(self) -> MaterialModel:
         return MaterialModel(

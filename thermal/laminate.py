@@ -230,6 +230,35 @@ class Laminate:
         lam = cls(layers)
         return lam.with_thickness(model.thickness_m) if model.thickness_m else lam
 
+    def with_through_diffusivity(self, diffusivity_m2s: float) -> Laminate:
+        """The stack with its effective through-thickness diffusivity (coatings included) set.
+
+        Every structural layer's through-thickness conductivity is scaled by one factor (the
+        coatings and every rho cp kept), so a fitted laminate diffusivity goes into a layered
+        model without changing the plies' ratios.
+
+        Parameters
+        ----------
+        diffusivity_m2s : float
+            Target :attr:`diffusivity_through_m2s` in m^2/s; must exceed what the coatings
+            alone allow (their series resistance must stay below the total).
+        """
+        needed = self.thickness_m / (diffusivity_m2s * self.volumetric_heat_eff_j_m3k)
+        coat = sum(la.thickness_m / la.k_through_w_mk for la in self.layers if la.coating)
+        plies = sum(la.thickness_m / la.k_through_w_mk for la in self.layers if not la.coating)
+        if not (math.isfinite(needed) and diffusivity_m2s > 0 and needed > coat):
+            raise LaminateError(
+                "diffusivity_m2s must be a finite diffusivity > 0 m^2/s that the coatings "
+                f"allow (< {self.thickness_m / (coat * self.volumetric_heat_eff_j_m3k):.6g}); "
+                f"got {diffusivity_m2s!r}"
+            )
+        scale = plies / (needed - coat)
+        layers = tuple(
+            layer if layer.coating else replace(layer, k_through_w_mk=layer.k_through_w_mk * scale)
+            for layer in self.layers
+        )
+        return Laminate(layers=layers, name=self.name)
+
     def with_thickness(self, total_m: float) -> Laminate:
         """The same stack with total thickness ``total_m`` (coatings kept, plies scaled).
 

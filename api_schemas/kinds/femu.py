@@ -53,6 +53,13 @@ class FemuSpecModel(SimulationSpecModel):
         description="Design: expected wall thickness in m (paint included), one measurement "
         "point per SPEC; a list shares one design among several points (RMS of their errors).",
     )
+    absorbed_flux_per_watt_w_m2: float | list[float] | None = Field(
+        default=None,
+        description="Design: absorbed flux at each target's point per electrical watt of lamp "
+        "power, W/m^2 per W (one value, or one per target_thickness_m); how the cell's lamp "
+        "lights that point from its pose (incidence, distance, emissivity). Default: the "
+        "excitation's own footprint at its centre.",
+    )
     measured: str | None = Field(
         default=None,
         description="Material (CLI): path of the measured thermogram of an area of the "
@@ -108,6 +115,15 @@ class FemuSpecModel(SimulationSpecModel):
                 raise ValueError("target_thickness_m is required for mode='design'")
             if min(targets if isinstance(targets, list) else [targets]) <= 0:
                 raise ValueError("target_thickness_m must be > 0 m")
+            flux = self.absorbed_flux_per_watt_w_m2
+            if flux is not None:
+                n_t = len(targets) if isinstance(targets, list) else 1
+                n_f = len(flux) if isinstance(flux, list) else 1
+                if n_f != n_t or min(flux if isinstance(flux, list) else [flux]) <= 0:
+                    raise ValueError(
+                        "absorbed_flux_per_watt_w_m2: one value > 0 per target_thickness_m "
+                        f"({n_t}); got {flux}"
+                    )
         return self
 
 

@@ -52,14 +52,8 @@ def _summary(console: Console, result: object) -> None:
         )
     console.print(w)
     seq = result.sequence
-    if seq is not None and seq.femu.design is not None:
-        c = seq.femu.design.chosen
-        console.print(
-            f"FEMU design ({seq.femu.fe_calls} FE runs): {c['power_w']:.0f} W, "
-            f"{c['pulse_s']:.1f} s pulse, {c['frame_rate_hz']:.1f} Hz, {c['cooling_s']:.1f} s "
-            f"cooling -> {seq.time_per_view_s:.1f} s per view (paper 26 s), worst wall error "
-            f"{seq.femu.design.max_thickness_error_m * 1e3:.3f} mm in the 1-D design model"
-        )
+    if seq is not None:
+        _femu_lines(console, result)
     vi = result.inspection
     if vi is not None:
         d = vi.defect
@@ -90,6 +84,54 @@ def _summary(console: Console, result: object) -> None:
         console.print(f"  {f}")
 
 
+def _femu_lines(console: Console, result: object) -> None:
+    from service.demo import DemoResult
+    from service.demo.design import PAPER_TIME_PER_VIEW_S
+
+    assert isinstance(result, DemoResult) and result.sequence is not None
+    seq = result.sequence
+    t = Table(title="FEMU excitation design per Table 2 tube (the twin's lamp from its pose)")
+    for col in ("tube", "flux @500 W", "eps", "power", "pulse", "rate", "cooling", "per view",
+                "model err."):  # fmt: skip
+        t.add_column(col, justify="left" if col == "tube" else "right", no_wrap=True)
+    for td in seq.tubes:
+        c, d = td.chosen, td.femu.design
+        assert d is not None
+        t.add_row(
+            td.flux.tube,
+            f"{td.flux.per_watt_w_m2 * 500:.0f} W/m²",
+            f"{td.flux.emissivity:.2f}",
+            f"{c['power_w']:.0f} W",
+            f"{c['pulse_s']:.1f} s",
+            f"{c['frame_rate_hz']:.1f} Hz",
+            f"{c['cooling_s']:.1f} s",
+            f"{d.time_per_view_s:.1f} s",
+            f"{d.max_thickness_error_m * 1e3:+.3f} mm",
+        )
+    console.print(t)
+    best = seq.chosen.design
+    worst = max(abs(e) for e in seq.chosen.errors_m.values()) * 1e3
+    console.print(
+        f"Designed sequence (the {seq.chosen.source} optimum, worst wall {worst:.3f} mm in the "
+        f"design model): {best['power_w']:.0f} W, {best['pulse_s']:.1f} s pulse, "
+        f"{best['frame_rate_hz']:.1f} Hz, {best['cooling_s']:.1f} s cooling -> "
+        f"{seq.time_per_view_s:.1f} s per view against the paper's {PAPER_TIME_PER_VIEW_S:.0f} s "
+        f"(40 cold frames, 5 s pulse, 20 s cooling, 40 Hz, 500 W); {seq.fe_calls} FE runs"
+    )
+    if result.paper_cycle_time_s is not None:
+        console.print(
+            f"Cycle time: {result.plan.motion.cycle_time_s:.1f} s designed, "
+            f"{result.paper_cycle_time_s:.1f} s with the paper's protocol"
+        )
+    m = result.material
+    if m is not None:
+        errs = ", ".join(
+            f"{k} {m.fitted[k]:.4g} (true {m.true[k]:.4g}, {m.relative_errors[k]:+.2%})"
+            for k in m.fitted
+        )
+        console.print(f"Material updating on the {m.tube} reference ({m.pixels} px): {errs}")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("demo")
     def demo(
@@ -99,10 +141,11 @@ def register(app: typer.Typer) -> None:
             False, "--quick", help="Fast planning settings (seconds; for tests), lower coverage."
         ),
         femu: bool = typer.Option(
-            False,
-            "--femu",
-            help="Choose the sequence with FEMU first (experimental: its design model does not "
-            "yet light the wall as the twin's lamp does).",
+            True,
+            "--femu/--no-femu",
+            help="FEMU: design the sequence per Table 2 tube under the twin's lamp and fit the "
+            "laminate on a reference area (default); --no-femu: the paper's sequence and "
+            "laminate.",
         ),
     ) -> None:
         """Plan, simulate and evaluate the inspection of the demo frame on embedded defaults."""
@@ -123,5 +166,5 @@ def register(app: typer.Typer) -> None:
             def progress(stage: str, fraction: float, message: str) -> None:
                 bar.update(task, completed=fraction, description=stage[:28], message=message[:60])
 
-            result = run_demo(out, progress=progress, seed=seed, quick=quick, design=femu)
+            result = run_demo(out, progress=progress, seed=seed, quick=quick, femu=femu)
         _summary(console, result)

@@ -20,6 +20,7 @@ from planning.camera import Camera, Lamp
 from planning.export.glb import plan_camera_path, plan_glb, thickness_scale
 from planning.parts import Part
 from planning.pipeline import InspectionPlan
+from service.demo.femu_summary import femu_blocks
 from service.report import (
     FigureBlock,
     Report,
@@ -202,7 +203,9 @@ def _report(s: Mapping[str, Any], pngs: Mapping[str, bytes], notes: str) -> Repo
         "the 5 s, 500 W pulse, front-face rise at the end of the pulse.",
         "thickness": "Wall thickness map (cf. Figs. 6 and 10): each Table 2 tube's recovered "
         "wall on its seen faces; grey: not measured; red: the outline of a found defect.",
-        "convergence": "Convergence of the optimiser: objective per call and the best so far.",
+        "convergence": "Convergence of the optimiser (FEMU: one excitation design per Table 2 "
+        "tube, objective = thickness error + constraint and time terms, m): objective per FE "
+        "call and the best so far.",
         "trajectory": "Joint angles and speeds at the 12 ms RSI cycle.",
         "thermal": "Simulated thermograms (tube centre pixel) and the recovered walls.",
     }
@@ -214,6 +217,11 @@ def _report(s: Mapping[str, Any], pngs: Mapping[str, bytes], notes: str) -> Repo
         sections=(
             Section("Summary", (overview,)),
             Section("Wall thickness", (_table2_block(s["table2"]),)),
+            *(
+                (Section("Excitation design and material updating (FEMU)", femu_blocks(s["femu"])),)
+                if "femu" in s
+                else ()
+            ),
             Section("Figures", figures),
             Section("Method notes", (TextBlock(notes),)),
         ),
@@ -230,7 +238,9 @@ def write_report_folder(
     quick: bool = False,
     *,
     defect_faces: np.ndarray | None = None,
-    convergence: Sequence[tuple[int, float]] | None = None,
+    convergence: Sequence[tuple[int, float]]
+    | Mapping[str, Sequence[tuple[int, float]]]
+    | None = None,
     extra_summary: Mapping[str, Any] | None = None,
     face_thickness_m: np.ndarray | None = None,
 ) -> list[Path]:
@@ -269,7 +279,8 @@ def write_report_folder(
     if "fig7" not in pngs:
         pngs["fig7"] = emissivity_map_figure(cell, cov)
     if convergence:
-        pngs["convergence"] = convergence_figure(convergence, "objective")
+        label = "objective" if not isinstance(convergence, Mapping) else "FEMU objective (m)"
+        pngs["convergence"] = convergence_figure(convergence, label)
     files = []
     # Fig. 7 is the demo's cell_emission_map.png already
     for key, name in PNG_FILES.items():

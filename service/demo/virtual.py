@@ -31,11 +31,15 @@ from planning.camera import Camera
 from planning.export.trajectory import trajectory_csv
 from planning.parts import Delamination, Part, bicycle_frame, defect_faces, thermal_thickness_m
 from planning.pipeline import InspectionPlan, plan_inspection
-from service.demo.design import PAPER_TIME_PER_VIEW_S, DesignedSequence, design_sequence
+from service.demo.design import DesignedSequence, design_sequence, retimed
 from service.demo.execution import Executed, execute_on_simulator
+from service.demo.femu_summary import femu_convergence, femu_summary
 from service.demo.figures import cell_figure, thermal_figure, trajectory_figure
+from service.demo.material import REFERENCE_TUBE, ReferenceFit, fit_reference_material
 from service.demo.report import write_report_folder
 from service.twin import DigitalTwin
+from service.twin.evaluate import TABLE2, location_faces
+from service.twin.flux import table2_fluxes
 from service.twin.inspect import VirtualInspection, inspect_virtually
 from service.twin.scenario import demo_defect, table2_patches
 from thermal.analysis import analyse
@@ -62,6 +66,9 @@ COLD_FRAMES, PULSE_S, COOLING_S, FRAME_RATE_HZ, POWER_W = 40, 5.0, 20.0, 40.0, 5
 NETD_K = 0.05  # the camera's noise-equivalent temperature difference
 PATCH_PX = 24
 PIXEL_PITCH_ON_PART_M = 1.2e-3  # 17 um pitch x 0.85 m / 12 mm, rounded: ~1 mm per pixel
+# FE runs per tube's FEMU design: the 4-D central-composite start is 17 runs, the default
+# leaves the ARS 13 more; --quick designs 2 parameters (a 5-run start) in 10.
+FEMU_BUDGET, FEMU_BUDGET_QUICK = 30, 10
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +79,8 @@ class DemoResult:
     inspection: VirtualInspection | None = None
     execution: Executed | None = None
     sequence: DesignedSequence | None = None
+    material: ReferenceFit | None = None
+    paper_cycle_time_s: float | None = None  # the same plan dwelling the paper's protocol
 
 
 def simulate_tube_patch(
@@ -160,36 +169,44 @@ def twin_options(quick: bool, sequence: DesignedSequence | None = None) -> TwinO
     return TwinOptionsModel(pixel_binning=binning)
 
 
-def _inspect(
+def _twin(
     part: Part,
     plan: InspectionPlan,
-    poses: list[np.ndarray],
+    defect: Delamination,
     quick: bool,
-    report: Progress,
     sequence: DesignedSequence | None = None,
-) -> tuple[VirtualInspection, Delamination]:
-    """The digital twin records every pose (3-D FE at the Table 2 patches), the records are
-    analysed and mapped, and the result is scored against the hidden defect."""
-    defect = demo_defect(part)
-    options = twin_options(quick, sequence)
-    twin = DigitalTwin(
+) -> DigitalTwin:
+    """The cell's digital twin of the frame with the hidden defect (3-D FE at the Table 2
+    patches unless ``quick``), recording the designed sequence (else the paper's)."""
+    return DigitalTwin(
         part,
         plan.cell,
         Camera(),
-        options,
+        twin_options(quick, sequence),
         thermal_thickness_m=thermal_thickness_m(part, [defect]),
         fe3d_patches=() if quick else table2_patches(part, plan.cell),
     )
-    result = inspect_virtually(
+
+
+def _inspect(
+    part: Part,
+    twin: DigitalTwin,
+    poses: list[np.ndarray],
+    defect: Delamination,
+    analysis: AnalysisOptionsModel,
+    report: Progress,
+) -> VirtualInspection:
+    """The digital twin records every pose, the records are analysed and mapped, and the
+    result is scored against the hidden defect."""
+    return inspect_virtually(
         part,
         twin,
         poses,
-        AnalysisOptionsModel(method="model", cold_frames=options.sampling.cold_frames),
+        analysis,
         truth=defect_faces(part, [defect]),
         depth_true_m=defect.depth_m,
         progress=lambda s, f, m: report("twin", 0.55 + 0.35 * f, m),
     )
-    return result, defect
 
 
 def _inspection_summary(vi: VirtualInspection, defect: Delamination) -> dict[str, Any]:
@@ -226,53 +243,80 @@ def _inspection_summary(vi: VirtualInspection, defect: Delamination) -> dict[str
     }
 
 
+def _femu_design(
+    part: Part, plan: InspectionPlan, quick: bool, seed: int, out_dir: Path, report: Progress
+) -> tuple[InspectionPlan, DesignedSequence]:
+    """FEMU per Table 2 wall, lit as the twin lights it from the planned poses; the plan
+    re-timed with the designed dwell."""
+    poses = [plan.coverage.viewpoints[k].pose for k in plan.motion.order]
+    lighting = DigitalTwin(part, plan.cell, Camera(), twin_options(quick))
+    fluxes = table2_fluxes(part, plan.cell, lighting, poses)
+    walls = {
+        loc.tube: float(np.median(part.face_thickness_m[location_faces(part, loc)]))
+        for loc in TABLE2
+    }
+    sequence = design_sequence(
+        walls,
+        fluxes,
+        lighting.options,
+        budget=FEMU_BUDGET_QUICK if quick else FEMU_BUDGET,
+        seed=seed,
+        quick=quick,
+        cache_dir=out_dir / "femu_cache",
+        progress=lambda f, m: report("femu", 0.43 + 0.05 * f, m),
+    )
+    return retimed(plan, sequence.dwell), sequence
+
+
 def run_demo(
     out_dir: Path,
     progress: Progress | None = None,
     seed: int = 0,
     quick: bool = False,
     execute: bool = True,
-    design: bool = False,
+    femu: bool = True,
 ) -> DemoResult:
     """Plan, execute (RSI simulator) and evaluate the virtual inspection of the demo frame;
     write results to ``out_dir`` (with ``quick``, the planning settings of
     ``quick_plan_options`` and a coarse twin).
 
-    ``design`` first chooses the sequence with FEMU (``service.demo.design``) and records
-    with it. Off by default: FEMU's design model lights the wall with the thermal Gaussian
-    footprint, not the lamp at each pose the twin uses, and on 2026-12-16 its quick design
-    (100 W, 20 s pulse, 5 Hz, 5 s cooling) gave the twin's Table 2 walls -7 to -50 %.
+    ``femu`` (default on) designs the sequence with FEMU per Table 2 wall under the twin's
+    own lighting from the planned poses (``service.demo.design``; the motion dwells it and
+    the twin records it) and fits the laminate on a reference area of one twin record
+    (``service.demo.material``; every view is processed with the fitted laminate). Off: the
+    paper's sequence and the paper laminate.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     report = progress or (lambda stage, fraction, message: None)
     report("part", 0.0, "building the procedural CFRP bicycle frame")
     part = bicycle_frame(seed=seed)
-    sequence = None
     options = quick_plan_options() if quick else InspectionOptionsModel()
-    if design:
-        report("femu", 0.01, "FEMU: the shortest sequence resolving every Table 2 wall")
-        walls = {
-            row: float(
-                np.median(part.face_thickness_m[part.face_labels == part.label_names.index(row)])
-            )
-            for row in TABLE2_MM
-        }
-        sequence = design_sequence(walls, budget=18 if quick else 30, seed=seed)
-        motion = options.motion.model_copy(update={"dwell": sequence.dwell})
-        options = options.model_copy(update={"motion": motion})
     plan = plan_inspection(
         part,
         options=options,
-        progress=lambda s, f, m: report(s, 0.08 + 0.34 * f, m),
+        progress=lambda s, f, m: report(s, 0.01 + 0.41 * f, m),
     )
+    sequence, paper_cycle_s = None, plan.motion.cycle_time_s  # planned with the paper's dwell
+    if femu:
+        report("femu", 0.43, "FEMU: the shortest sequence resolving every Table 2 wall")
+        plan, sequence = _femu_design(part, plan, quick, seed, out_dir, report)
     executed = None
     poses = [plan.coverage.viewpoints[k].pose for k in plan.motion.order]
     if execute:
-        report("execute", 0.43, "streaming the plan over RSI to the controller simulator")
+        report("execute", 0.48, "streaming the plan over RSI to the controller simulator")
         # dwells at 2 %: the robot still stops and triggers at every viewpoint, in seconds
         executed = execute_on_simulator(plan, out_dir, dwell_scale=0.02)
         poses = list(executed.poses)
-    vi, defect = _inspect(part, plan, poses, quick, report, sequence)
+    defect = demo_defect(part)
+    twin = _twin(part, plan, defect, quick, sequence)
+    analysis = AnalysisOptionsModel(method="model", cold_frames=twin.options.sampling.cold_frames)
+    material = None
+    if sequence is not None:
+        report("femu", 0.53, f"FEMU material updating on the {REFERENCE_TUBE} reference area")
+        ref = next(t for t in sequence.tubes if t.flux.tube == REFERENCE_TUBE)
+        material = fit_reference_material(part, twin, poses, ref.flux, ref.nominal_m, seed=seed)
+        analysis = material.analysis
+    vi = _inspect(part, twin, poses, defect, analysis, report)
     report("thermal", 0.91, "the 1-D check of the Table 2 walls (both methods)")
     rows, curves = _thickness_study(part, seed)
     mapped = {r.location.tube: r.computed_mm for r in vi.table2}
@@ -303,17 +347,8 @@ def run_demo(
     extra_summary = _inspection_summary(vi, defect)
     convergence = None
     if sequence is not None:
-        f = sequence.femu
-        assert f.design is not None
-        extra_summary["femu"] = {
-            "optimum": f.optimum,
-            "time_per_view_s": sequence.time_per_view_s,
-            "paper_time_per_view_s": PAPER_TIME_PER_VIEW_S,
-            "max_thickness_error_mm": f.design.max_thickness_error_m * 1e3,
-            "within_tolerance": f.design.within_tolerance,
-            "fe_calls": f.fe_calls,
-        }
-        convergence = [(r.index + 1, r.objective) for r in f.history]
+        extra_summary["femu"] = femu_summary(sequence, material, plan, paper_cycle_s)
+        convergence = femu_convergence(sequence)
     if executed is not None:
         extra_summary["execution"] = executed.summary
     files += write_report_folder(
@@ -329,4 +364,13 @@ def run_demo(
         face_thickness_m=vi.face_thickness_m,
     )
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
-    return DemoResult(plan, tuple(rows), tuple(files), vi, executed, sequence)
+    return DemoResult(
+        plan,
+        tuple(rows),
+        tuple(files),
+        vi,
+        executed,
+        sequence,
+        material,
+        paper_cycle_s if sequence is not None else None,
+    )

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import matplotlib
 
@@ -129,28 +129,39 @@ def thickness_map_figure(
 
 
 def convergence_figure(
-    history: Sequence[tuple[int, float]],
+    history: Sequence[tuple[int, float]] | Mapping[str, Sequence[tuple[int, float]]],
     objective_label: str = "objective",
     title: str = "",
     dpi: int = 110,
 ) -> bytes:
     """An optimiser's objective per call (dots) and the best so far (line); a log axis when
-    every value is positive."""
-    if not history:
+    every value is positive. A mapping ``name -> history`` draws one run per name (e.g. one
+    FEMU run per tube), each in its colour."""
+    runs = dict(history) if isinstance(history, Mapping) else {"": history}
+    if not runs or any(not h for h in runs.values()):
         raise ReportError("convergence_figure: history must hold at least one (call, objective)")
-    calls = np.array([c for c, _ in history], dtype=float)
-    obj = np.array([o for _, o in history], dtype=float)
-    order = np.argsort(calls, kind="stable")
-    calls, obj = calls[order], obj[order]
-    best = np.minimum.accumulate(obj)
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(calls, obj, ".", color="0.55", ms=5, label="each call")
-    ax.step(calls, best, where="post", color="tab:blue", lw=1.6, label="best so far")
-    if np.all(obj > 0):
+    positive, total, best_all = True, 0, np.inf
+    for k, (name, h) in enumerate(runs.items()):
+        calls = np.array([c for c, _ in h], dtype=float)
+        obj = np.array([o for _, o in h], dtype=float)
+        order = np.argsort(calls, kind="stable")
+        calls, obj = calls[order], obj[order]
+        best = np.minimum.accumulate(obj)
+        colour = "tab:blue" if len(runs) == 1 else f"C{k % 10}"
+        dots = "each call" if len(runs) == 1 else None
+        ax.plot(calls, obj, ".", color="0.55" if len(runs) == 1 else colour, ms=4, alpha=0.6,
+                label=dots)  # fmt: skip
+        ax.step(calls, best, where="post", color=colour, lw=1.6,
+                label="best so far" if len(runs) == 1 else f"{name}: best so far")  # fmt: skip
+        positive &= bool(np.all(obj > 0))
+        total += calls.size
+        best_all = min(best_all, float(best[-1]))
+    if positive:
         ax.set_yscale("log")
     ax.set_xlabel("objective call")
     ax.set_ylabel(objective_label)
-    ax.set_title(title or f"{len(calls)} calls, best {best[-1]:.4g}", fontsize=10)
+    ax.set_title(title or f"{total} calls, best {best_all:.4g}", fontsize=10)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return png_bytes(fig, dpi)

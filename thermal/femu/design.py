@@ -88,6 +88,9 @@ class DesignObjective:
     noise: CameraNoise = field(default_factory=CameraNoise)
     limits: DesignLimits = field(default_factory=DesignLimits)
     time_weight: float = 0.0
+    # absorbed flux per electrical watt at each target's point (W/m^2 per W, one per target;
+    # empty: the spec's own footprint) - how the cell's lamp lights each point from its pose
+    flux_per_watt_w_m2: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         bad = [n for n in self.names if n not in DESIGN_PARAMETERS]
@@ -98,6 +101,12 @@ class DesignObjective:
             )
         if not self.targets_m or min(self.targets_m) <= 0:
             raise DesignError(f"target_thickness_m must be > 0 m; got {list(self.targets_m)}")
+        flux = self.flux_per_watt_w_m2
+        if flux and (len(flux) != len(self.targets_m) or min(flux) <= 0):
+            raise DesignError(
+                "absorbed_flux_per_watt_w_m2: one value > 0 W/m^2 per W for each target "
+                f"thickness ({len(self.targets_m)}); got {list(flux)}"
+            )
         if self.default_cooling_s <= 0:
             raise DesignError(
                 "sampling.duration_s must exceed excitation.pulse_s (the cooling record)"
@@ -127,16 +136,17 @@ class DesignObjective:
     def time_per_view_s(self, design: Mapping[str, float]) -> float:
         return self.cold_s + design["pulse_s"] + design["cooling_s"]
 
-    def _spec_for(self, design: Mapping[str, float], thickness_m: float) -> SimulationSpecModel:
+    def _spec_for(self, design: Mapping[str, float], target: int) -> SimulationSpecModel:
         fr = design["frame_rate_hz"]
         cold = max(2, round(self.cold_s * fr))
         s = self.spec
+        excitation = {"power_w": design["power_w"], "pulse_s": design["pulse_s"]}
+        if self.flux_per_watt_w_m2:
+            excitation["absorbed_flux_w_m2"] = design["power_w"] * self.flux_per_watt_w_m2[target]
         return s.model_copy(
             update={
-                "laminate": s.laminate.model_copy(update={"thickness_m": thickness_m}),
-                "excitation": s.excitation.model_copy(
-                    update={"power_w": design["power_w"], "pulse_s": design["pulse_s"]}
-                ),
+                "laminate": s.laminate.model_copy(update={"thickness_m": self.targets_m[target]}),
+                "excitation": s.excitation.model_copy(update=excitation),
                 "sampling": s.sampling.model_copy(
                     update={
                         "frame_rate_hz": fr,
@@ -150,8 +160,8 @@ class DesignObjective:
     def __call__(self, x: np.ndarray) -> Evaluation:
         design = self.design(np.asarray(x, dtype=np.float64))
         errors, peaks, found = [], [], []
-        for target in self.targets_m:
-            spec = self._spec_for(design, target)
+        for i, target in enumerate(self.targets_m):
+            spec = self._spec_for(design, i)
             thermogram = simulate_spec(spec)
             peaks.append(float(np.max(thermogram.frames) - spec.boundary.ambient_k))
             options = self.analysis.model_copy(update={"cold_frames": spec.sampling.cold_frames})

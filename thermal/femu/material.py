@@ -7,7 +7,8 @@ not on solver time) evaluated at the record's own frame times. The parameters:
 - ``diffusivity_m2s``: through-thickness diffusivity of the structural (non-coating) layers;
   their conductivity is set to alpha * rho c (rho c kept: flash methods measure alpha, and the
   stored heat is fixed by the absorbed energy's scale factor below);
-- ``absorbed_fraction``: scales the absorbed flux (needs a footprint-based excitation);
+- ``absorbed_fraction``: scales the absorbed flux (a footprint-based excitation, or a uniform
+  ``absorbed_flux_w_m2`` given as the incident irradiance with ``absorbed_fraction`` 1);
 - ``h_w_m2k``: convection on both faces.
 
 :func:`thermogram_misfit` is the misfit (one small function, shared with any other fitter).
@@ -41,6 +42,7 @@ __all__ = [
     "MeasuredCurve",
     "fit_material",
     "measured_curve",
+    "structural_diffusivity",
     "thermogram_misfit",
     "with_diffusivity",
 ]
@@ -132,11 +134,16 @@ class MaterialObjective:
                 f"parameters: material names must be distinct names of {MATERIAL_PARAMETERS}; "
                 f"got {list(self.names)}"
             )
-        if "absorbed_fraction" in self.names and self.spec.excitation.absorbed_flux_w_m2:
-            raise MaterialError(
-                "parameters.absorbed_fraction needs a footprint-based excitation; "
-                "remove excitation.absorbed_flux_w_m2"
-            )
+        exc = self.spec.excitation
+        if "absorbed_fraction" in self.names and exc.absorbed_flux_w_m2:
+            # a uniform flux is what the surface absorbs; the fitted fraction scales it only
+            # when it is given as the incident irradiance (absorbed_fraction 1)
+            if exc.absorbed_fraction != 1.0:
+                raise MaterialError(
+                    "parameters.absorbed_fraction with excitation.absorbed_flux_w_m2 needs "
+                    "excitation.absorbed_fraction = 1 (the flux is then the incident "
+                    f"irradiance); got {exc.absorbed_fraction}"
+                )
         spec = self.spec.model_copy(update={"model": "quadrupole"})
         base = _Domain(
             Laminate.from_schema(spec.laminate),
@@ -147,7 +154,7 @@ class MaterialObjective:
 
     def values(self, x: np.ndarray) -> dict[str, float]:
         values = {
-            "diffusivity_m2s": _structural_diffusivity(self.base.laminate),
+            "diffusivity_m2s": structural_diffusivity(self.base.laminate),
             "absorbed_fraction": self.base.excitation.absorbed_fraction,
             "h_w_m2k": self.base.boundary.h_front_w_m2k,
         }
@@ -179,7 +186,8 @@ class MaterialObjective:
         return Evaluation(residual, info)
 
 
-def _structural_diffusivity(laminate: Laminate) -> float:
+def structural_diffusivity(laminate: Laminate) -> float:
+    """Through-thickness diffusivity of the non-coating layers (series k / mean rho c), m^2/s."""
     structural = [layer for layer in laminate.layers if not layer.coating]
     k = sum(layer.thickness_m for layer in structural) / sum(
         layer.thickness_m / layer.k_through_w_mk for layer in structural

@@ -32,7 +32,7 @@ from thermal.femu.material import MaterialObjective, fit_material, measured_curv
 from thermal.femu.objective import CameraNoise
 from thermal.thermogram import Thermogram
 
-__all__ = ["convergence_png", "run_femu"]
+__all__ = ["convergence_png", "design_objective", "run_femu"]
 
 
 def _named(names: Sequence[str], x: np.ndarray) -> dict[str, float]:
@@ -83,9 +83,33 @@ def _common(spec: FemuSpecModel, names: Sequence[str], r: ARSResult, t0: float) 
     }
 
 
+def _as_tuple(value: float | list[float] | None) -> tuple[float, ...]:
+    if value is None:
+        return ()
+    return tuple(value) if isinstance(value, list) else (value,)
+
+
 def _simulation_part(spec: FemuSpecModel) -> SimulationSpecModel:
     return SimulationSpecModel.model_validate(
         spec.model_dump(include=set(SimulationSpecModel.model_fields))
+    )
+
+
+def design_objective(spec: FemuSpecModel) -> DesignObjective:
+    """The design objective l(theta) of a design-mode SPEC (parameters in SPEC order)."""
+    if spec.mode != "design":
+        raise ThermalError(f"mode: a design objective needs mode='design'; got {spec.mode!r}")
+    targets = spec.target_thickness_m
+    assert targets is not None  # the model validator requires it in design mode
+    return DesignObjective(
+        _simulation_part(spec),
+        tuple(spec.parameters),
+        _as_tuple(targets),
+        analysis=spec.analysis,
+        noise=CameraNoise(netd_k=spec.netd_k, pixels=spec.noise_pixels, seed=spec.seed),
+        limits=DesignLimits(spec.max_rise_k, spec.min_snr, spec.tolerance_m),
+        time_weight=spec.time_weight,
+        flux_per_watt_w_m2=_as_tuple(spec.absorbed_flux_per_watt_w_m2),
     )
 
 
@@ -125,17 +149,7 @@ def run_femu(
             rms_misfit_k=r.fun, laminate_diffusivity_m2s=best.info["laminate_diffusivity_m2s"]
         )
         return FemuResultModel(**_common(spec, names, r, t0), material=material)
-    targets = spec.target_thickness_m
-    assert targets is not None  # the model validator requires it in design mode
-    design_obj = DesignObjective(
-        sim,
-        names,
-        tuple(targets) if isinstance(targets, list) else (targets,),
-        analysis=spec.analysis,
-        noise=CameraNoise(netd_k=spec.netd_k, pixels=spec.noise_pixels, seed=spec.seed),
-        limits=DesignLimits(spec.max_rise_k, spec.min_snr, spec.tolerance_m),
-        time_weight=spec.time_weight,
-    )
+    design_obj = design_objective(spec)
     out = design_excitation(
         design_obj, bounds, spec.budget, spec.seed, executor, options=options, on_batch=on_batch
     )
