@@ -35,6 +35,7 @@ import numpy as np
 
 from api_schemas.thermal import LaminateModel, SimulationSpecModel
 from thermal.femu import BatchEvaluator, GAOptions, ars_minimize, gray_ga_minimize
+from thermal.femu.ars import ARSCall
 from thermal.femu.design import PAPER_TIME_PER_VIEW_S, DesignObjective, design_excitation
 from thermal.femu.material import MaterialObjective, measured_curve, with_diffusivity
 from thermal.femu.objective import CameraNoise, add_camera_noise
@@ -259,7 +260,7 @@ def _section_dask() -> str:
             )
             worker("w0")
             t0 = time.perf_counter()
-            local = design_excitation(objective, DESIGN_BOUNDS, budget, 0)
+            local = design_excitation(objective, ARSCall(DESIGN_BOUNDS, budget, 0))
             t_local = time.perf_counter() - t0
             times = {}
             for n in (1, 2):
@@ -268,7 +269,7 @@ def _section_dask() -> str:
                 ex = dask_executor(address, timeout_s=90)
                 ex._client.wait_for_workers(n, timeout=90)  # type: ignore[attr-defined]
                 t0 = time.perf_counter()
-                out = design_excitation(objective, DESIGN_BOUNDS, budget, 0, ex)
+                out = design_excitation(objective, ARSCall(DESIGN_BOUNDS, budget, 0, ex))
                 times[n] = time.perf_counter() - t0
                 ex.shutdown()
                 same = [r.objective for r in out.ars.runs] == [r.objective for r in local.ars.runs]
@@ -319,7 +320,7 @@ def _section_design() -> str:
     for target in WALLS_M:
         obj = _design_objective("quadrupole", target)
         t0 = time.perf_counter()
-        out = design_excitation(obj, DESIGN_BOUNDS, 80, 0)
+        out = design_excitation(obj, ARSCall(DESIGN_BOUNDS, 80, 0))
         wall = time.perf_counter() - t0
         c = out.chosen
         d = obj.design(c.x)

@@ -6,9 +6,9 @@ laminate.
 The reference is the seat tube's Table 2 location (a sound 2.64 mm wall whose diffusion time
 falls inside the record; the down tube carries the hidden defect, the 4 mm walls resolve it
 late) seen from the pose that records it. The lamp and the camera are known instruments, the
-material is not: each pixel's rise is divided by the irradiance the lamp model puts on its face
-times the face's directional emissivity (relative to their mean), so the pixels average into
-one curve of a known incident flux, and the fitted absorbed fraction is the surface's.
+material is not: the pixels' mean rise is the wall's response to the mean of the irradiance
+the lamp model puts on their faces times their directional emissivity (a known incident flux),
+so the fitted absorbed fraction is the surface's.
 """
 
 from __future__ import annotations
@@ -68,13 +68,16 @@ class ReferenceFit:
 def reference_thermogram(
     part: Part, twin: DigitalTwin, pose: np.ndarray, index: int, tube: str = REFERENCE_TUBE
 ) -> tuple[Thermogram, float]:
-    """The reference area's pixels of one twin record, normalised to their mean lighting.
+    """The reference area's pixels of one twin record and the incident flux of their mean.
+
+    Each pixel's rise is g u(t), with g = lamp irradiance x emissivity of its face and u the
+    wall's response to a unit absorbed flux, so the pixels' mean rise is mean(g) u(t): the
+    plain mean (the least noisy estimate of u) is the curve of the incident flux mean(g).
 
     Returns
     -------
-    thermogram : frames (n, 1, m) float64 K, the m pixels on the location's faces, each rise
-        scaled by mean(g) / g with g = lamp irradiance x emissivity of the pixel's face.
-    incident_w_m2 : mean(g), W/m^2: the incident flux of the averaged curve.
+    thermogram : frames (n, 1, m) float64 K, the m pixels on the location's faces.
+    incident_w_m2 : mean(g), W/m^2.
     """
     loc = next(t for t in TABLE2 if t.tube == tube)
     cap = twin.capture(pose, index, patches=())  # the 1-D twin: the reference's own physics
@@ -88,10 +91,8 @@ def reference_thermogram(
     g = irr * cap.emissivity.ravel()[on]
     th = cap.thermogram
     frames = np.asarray(th.frames, dtype=np.float64).reshape(th.n_frames, -1)[:, on]
-    cold = frames[: th.cold_frames].mean(axis=0)
-    rise = (frames - cold) * (g.mean() / g)
     out = dataclasses.replace(
-        th, frames=(cold.mean() + rise)[:, None, :], metadata={**th.metadata, "reference": tube}
+        th, frames=frames[:, None, :], metadata={**th.metadata, "reference": tube}
     )
     return out, float(g.mean())
 

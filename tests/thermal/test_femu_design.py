@@ -12,6 +12,7 @@ from api_schemas.thermal import LaminateModel, SimulationSpecModel
 from thermal.analysis import analyse
 from thermal.errors import ThermalError
 from thermal.excitation import Excitation
+from thermal.femu.ars import ARSCall
 from thermal.femu.design import DesignLimits, DesignObjective, design_excitation, pareto_front
 from thermal.laminate import paper_cfrp
 from thermal.simulate import Sampling, simulate
@@ -40,7 +41,7 @@ def _independent_thickness(design: dict[str, float], netd: float, pixels: int, s
 @pytest.mark.slow
 def test_design_of_a_known_wall_meets_the_tolerance() -> None:
     objective = DesignObjective(SPEC, NAMES, (TARGET,), time_weight=1.0)
-    out = design_excitation(objective, BOUNDS, budget=45, seed=0)
+    out = design_excitation(objective, ARSCall(BOUNDS, budget=45, seed=0))
     assert out.ars.n_fe <= 45
     assert out.within_tolerance
     design = objective.design(out.chosen.x)
@@ -57,7 +58,7 @@ def test_design_of_a_known_wall_meets_the_tolerance() -> None:
 
 def test_pareto_front_is_non_dominated_and_sorted_by_time() -> None:
     objective = DesignObjective(SPEC, NAMES, (TARGET,), time_weight=1.0)
-    out = design_excitation(objective, BOUNDS, budget=30, seed=1)
+    out = design_excitation(objective, ARSCall(BOUNDS, budget=30, seed=1))
     front = pareto_front(out.ars.runs, max_points=1000)
     feasible = [r for r in out.ars.runs if r.info["feasible"] == 1.0]
     for p in front:
@@ -79,7 +80,7 @@ def test_pareto_front_is_non_dominated_and_sorted_by_time() -> None:
 def test_rise_limit_is_a_constraint() -> None:
     limits = DesignLimits(max_rise_k=6.0, min_snr=20.0)
     objective = DesignObjective(SPEC, ("power_w", "pulse_s"), (TARGET,), limits=limits)
-    out = design_excitation(objective, np.array([[100.0, 500.0], [2.0, 20.0]]), 25, seed=0)
+    out = design_excitation(objective, ARSCall(np.array([[100.0, 500.0], [2.0, 20.0]]), 25, seed=0))
     assert out.chosen.info["feasible"] == 1.0 and out.chosen.info["peak_rise_k"] <= 6.0
     assert any(r.info["feasible"] == 0.0 for r in out.ars.runs)  # 500 W x 20 s overheats
 

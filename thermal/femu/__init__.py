@@ -11,11 +11,12 @@
 - :mod:`~thermal.femu.problem`: a FEMU SPEC run end to end (CLI and job kind).
 """
 
-from thermal.femu.ars import ARSOptions, ARSResult, ars_minimize
+from thermal.femu.ars import ARSCall, ARSOptions, ARSResult, ars_minimize
 from thermal.femu.evaluator import BatchEvaluator, Evaluation, FERun
 from thermal.femu.gray_ga import GAOptions, GAResult, gray_ga_minimize
 
 __all__ = [
+    "ARSCall",
     "ARSOptions",
     "ARSResult",
     "BatchEvaluator",

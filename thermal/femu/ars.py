@@ -46,6 +46,7 @@ from thermal.femu.surrogate import LinearSurrogate
 from thermal.femu.wellposed import IllPosedness, VoteCluster, end_probes, illposedness
 
 __all__ = [
+    "ARSCall",
     "ARSOptions",
     "ARSResult",
     "IllPosedness",
@@ -486,3 +487,33 @@ def ars_minimize(
         majority=clusters[0].votes * 2 > votes,
         illposed=illposedness(problem.ev.runs, b, clusters, tolerance, options.cluster_tol),
     )
+
+
+@dataclass(frozen=True)
+class ARSCall:
+    """Everything of an :func:`ars_minimize` call but the function: what FEMU's wrappers
+    (excitation design, material updating) take and pass on, written once.
+
+    bounds (d, 2) low/high per parameter; budget, seed, executor, options and on_batch as in
+    :func:`ars_minimize`.
+    """
+
+    bounds: np.ndarray | Sequence[Sequence[float]]
+    budget: int
+    seed: int = 0
+    executor: Executor | None = None
+    options: ARSOptions = field(default_factory=ARSOptions)
+    on_batch: OnBatch | None = None
+
+    def minimize(self, f: FEFunction, tolerance: float | None = None) -> ARSResult:
+        """``ars_minimize(f, ...)`` with this call's arguments."""
+        return ars_minimize(
+            f,
+            self.bounds,
+            self.budget,
+            self.seed,
+            self.executor,
+            options=self.options,
+            tolerance=tolerance,
+            on_batch=self.on_batch,
+        )

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +31,7 @@ import numpy as np
 from api_schemas.analysis import AnalysisOptionsModel
 from api_schemas.thermal import SimulationSpecModel
 from thermal.errors import ThermalError
-from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize
+from thermal.femu.ars import ARSCall, ARSResult
 from thermal.femu.evaluator import Evaluation, FERun
 from thermal.femu.objective import CameraNoise, add_camera_noise, pipeline_thickness
 from thermal.simulate import simulate_spec
@@ -234,26 +233,8 @@ def choose_design(runs: Sequence[FERun], tolerance_m: float) -> tuple[FERun, boo
     return min(pool, key=lambda r: (r.info["max_thickness_error_m"], r.index)), False
 
 
-def design_excitation(
-    objective: DesignObjective,
-    bounds: np.ndarray,
-    budget: int,
-    seed: int = 0,
-    executor: Executor | None = None,
-    *,
-    options: ARSOptions = ARSOptions(),
-    on_batch: OnBatch | None = None,
-) -> DesignOutcome:
+def design_excitation(objective: DesignObjective, search: ARSCall) -> DesignOutcome:
     """Run the ARS on the design objective; Pareto set and the chosen design from its runs."""
-    result = ars_minimize(
-        objective,
-        bounds,
-        budget,
-        seed,
-        executor,
-        options=options,
-        tolerance=objective.limits.tolerance_m,
-        on_batch=on_batch,
-    )
+    result = search.minimize(objective, tolerance=objective.limits.tolerance_m)
     chosen, ok = choose_design(result.runs, objective.limits.tolerance_m)
     return DesignOutcome(result, pareto_front(result.runs), chosen, ok)

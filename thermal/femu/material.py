@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,7 +27,7 @@ from api_schemas.thermal import SimulationSpecModel
 from thermal.boundary import Boundary
 from thermal.errors import ThermalError
 from thermal.excitation import Excitation
-from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize
+from thermal.femu.ars import ARSCall, ARSResult
 from thermal.femu.evaluator import Evaluation
 from thermal.femu.wellposed import illposedness
 from thermal.laminate import Laminate
@@ -198,21 +197,11 @@ def structural_diffusivity(laminate: Laminate) -> float:
     return float(k / rho_c)
 
 
-def fit_material(
-    objective: MaterialObjective,
-    bounds: np.ndarray,
-    budget: int,
-    seed: int = 0,
-    executor: Executor | None = None,
-    *,
-    options: ARSOptions = ARSOptions(),
-    on_batch: OnBatch | None = None,
-) -> ARSResult:
+def fit_material(objective: MaterialObjective, search: ARSCall) -> ARSResult:
     """ARS on the misfit; the ill-posedness tolerance is 10 % above the best RMS misfit."""
-    result = ars_minimize(
-        objective, bounds, budget, seed, executor, options=options, on_batch=on_batch
-    )
+    result = search.minimize(objective)
     # Near-optimal = within 10 % of the best misfit (roughly the noise floor's own spread).
     tol = 0.1 * result.fun
-    checked = illposedness(result.runs, result.bounds, result.clusters, tol, options.cluster_tol)
+    cluster_tol = search.options.cluster_tol
+    checked = illposedness(result.runs, result.bounds, result.clusters, tol, cluster_tol)
     return dataclasses.replace(result, illposed=checked)

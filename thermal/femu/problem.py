@@ -21,7 +21,7 @@ from api_schemas.kinds.femu import (
 )
 from api_schemas.thermal import SimulationSpecModel
 from thermal.errors import ThermalError
-from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, VoteCluster
+from thermal.femu.ars import ARSCall, ARSOptions, ARSResult, OnBatch, VoteCluster
 from thermal.femu.design import (
     PAPER_TIME_PER_VIEW_S,
     DesignLimits,
@@ -134,25 +134,38 @@ def run_femu(
     """
     t0 = time.perf_counter()
     names = tuple(spec.parameters)
-    bounds = np.array([spec.parameters[n] for n in names], dtype=np.float64)
-    options = ARSOptions(multistart=spec.multistart)
-    sim = _simulation_part(spec)
+    search = ARSCall(
+        np.array([spec.parameters[n] for n in names], dtype=np.float64),
+        spec.budget,
+        spec.seed,
+        executor,
+        ARSOptions(multistart=spec.multistart),
+        on_batch,
+    )
     if spec.mode == "material":
         if measured is None:
             raise ThermalError("measured: material mode needs the measured thermogram")
-        objective = MaterialObjective(sim, names, measured_curve(measured))
-        r = fit_material(
-            objective, bounds, spec.budget, spec.seed, executor, options=options, on_batch=on_batch
-        )
-        best = min(r.runs, key=lambda run: (run.objective, run.index))
-        material = FemuMaterialModel(
-            rms_misfit_k=r.fun, laminate_diffusivity_m2s=best.info["laminate_diffusivity_m2s"]
-        )
-        return FemuResultModel(**_common(spec, names, r, t0), material=material)
-    design_obj = design_objective(spec)
-    out = design_excitation(
-        design_obj, bounds, spec.budget, spec.seed, executor, options=options, on_batch=on_batch
+        return _material_result(spec, names, measured, search, t0)
+    return _design_result(spec, names, search, t0)
+
+
+def _material_result(
+    spec: FemuSpecModel, names: tuple[str, ...], measured: Thermogram, search: ARSCall, t0: float
+) -> FemuResultModel:
+    objective = MaterialObjective(_simulation_part(spec), names, measured_curve(measured))
+    r = fit_material(objective, search)
+    best = min(r.runs, key=lambda run: (run.objective, run.index))
+    material = FemuMaterialModel(
+        rms_misfit_k=r.fun, laminate_diffusivity_m2s=best.info["laminate_diffusivity_m2s"]
     )
+    return FemuResultModel(**_common(spec, names, r, t0), material=material)
+
+
+def _design_result(
+    spec: FemuSpecModel, names: tuple[str, ...], search: ARSCall, t0: float
+) -> FemuResultModel:
+    design_obj = design_objective(spec)
+    out = design_excitation(design_obj, search)
     c = out.chosen
     design = FemuDesignModel(
         chosen=design_obj.design(c.x),
