@@ -7,15 +7,16 @@ shape, incidence, absorbed fraction, lag) seen through its directional emissivit
 twin's losses and NETD and the twin's analysis. FEMU finds the shortest sequence (lamp power,
 pulse, frame rate, cooling record within Table 1) resolving that wall to 0.1 mm. The robot
 dwells one sequence at every view, so the shared sequence is the shortest per-tube optimum
-that resolves every wall in the same model (each check one FE run per wall); when none does,
-one FEMU run shares a design among all the walls. The FEMU runs are cached on disk by their
-SPEC (``cache_dir``): a re-run of the demo spends no FE run on a tube it has designed.
+that resolves every wall in the same model and sizes a shallow delamination on a weakly lit
+face (``DELAMINATION_DEPTHS_M``; each check one FE run per wall and depth); when none does,
+the paper's protocol. The FEMU runs are cached on disk by their SPEC (``cache_dir``): a re-run
+of the demo spends no FE run on a tube it has designed.
 """
 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -55,7 +56,9 @@ _COLD_S = 1.0  # the paper's 40 frames at 40 Hz, kept as a time whatever the fra
 DESIGN_BOUNDS: dict[str, tuple[float, float]] = {
     "power_w": (100.0, 500.0),
     "pulse_s": (2.0, 20.0),
-    "frame_rate_hz": (5.0, 50.0),
+    # Table 1 allows 50 Hz; above 25 Hz the 0.5 mm plies' ~0.5 s diffusion time is already
+    # sampled 10 times, and the frames only cost FE time (the pipeline is linear in them)
+    "frame_rate_hz": (5.0, 25.0),
     "cooling_s": (5.0, 40.0),
 }
 # --quick (tests): two parameters at the quick twin's 10 Hz and the lamp's full 500 W (the
@@ -69,6 +72,15 @@ QUICK_POWER_W, QUICK_FRAME_RATE_HZ = 500.0, 10.0
 # generic 40; the objective already is the thickness error on a noisy record, so the floor
 # only keeps the search off records the noise dominates.
 MIN_SNR = 10.0
+
+# The shared sequence must also size a delamination: at the first ply interfaces (the paper
+# laminate's 0.5 mm plies), read per face from one pixel, on the faces the lamp lights weakest
+# (grazing faces get about a quarter of a Table 2 wall's median apparent flux on the demo
+# frame), to 20 % of its depth (the issue's depth target). The Table 2 medians average many
+# pixels and hide what one pixel at a weak light reads (a 14 s design read 0.8 mm as 0.6).
+DELAMINATION_DEPTHS_M = (0.5e-3, 1.0e-3)
+WEAK_LIGHTING = 0.25
+DEPTH_TOLERANCE = 0.2
 
 
 @dataclass(frozen=True)
@@ -90,11 +102,18 @@ class TubeDesign:
 class SharedCheck:
     """A candidate sequence (a tube's optimum) run on every wall: its errors per tube, m."""
 
-    source: str  # the tube whose optimum it is, or "shared" for the joint FEMU run
+    source: str  # the tube whose optimum it is, or "paper's protocol"
     design: dict[str, float]
     time_per_view_s: float
     errors_m: dict[str, float]
     feasible: bool
+    delamination_errors: dict[str, float]  # relative, per depth in mm ("0.5")
+
+    def passes(self, tolerance_m: float) -> bool:
+        """Every wall within ``tolerance_m`` (feasible) and every delamination depth within
+        ``DEPTH_TOLERANCE``."""
+        walls = self.feasible and max(abs(e) for e in self.errors_m.values()) <= tolerance_m
+        return walls and max(abs(e) for e in self.delamination_errors.values()) <= DEPTH_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -109,7 +128,6 @@ class DesignedSequence:
     checks: tuple[SharedCheck, ...]
     chosen: SharedCheck
     within_tolerance: bool
-    shared_femu: FemuResultModel | None = None
 
     @property
     def time_per_view_s(self) -> float:
@@ -117,10 +135,10 @@ class DesignedSequence:
 
     @property
     def fe_calls(self) -> int:
-        """FE runs spent by the per-tube designs (cached ones count 0), the checks, the joint run."""
+        """FE runs spent by the per-tube designs (cached ones count 0) and the checks."""
         tubes = sum(0 if t.cached else t.femu.fe_calls for t in self.tubes)
-        joint = 0 if self.shared_femu is None else self.shared_femu.fe_calls
-        return tubes + len(self.checks) * len(self.tubes) + joint
+        per_check = len(self.tubes) + len(DELAMINATION_DEPTHS_M)
+        return tubes + len(self.checks) * per_check
 
 
 def _spec(
@@ -177,21 +195,48 @@ def _cached_femu(
     return result, False
 
 
-def _check(
-    spec: FemuSpecModel, tubes: list[str], source: str, design: dict[str, float]
-) -> SharedCheck:
-    """One FE run per wall of ``design`` in the joint model of all walls (``tubes`` in order)."""
+def _wall_errors(
+    spec: FemuSpecModel, design: dict[str, float]
+) -> tuple[np.ndarray, Mapping[str, float]]:
+    """Signed thickness errors (m) of every target of ``spec`` under ``design``, and the info."""
     objective = design_objective(spec)
     ev = objective(np.array([design[n] for n in objective.names]))
-    # the first residuals are the walls' errors scaled for their RMS
-    errors = ev.residual[: len(tubes)] * np.sqrt(len(tubes))
+    n = len(objective.targets_m)
+    # the first residuals are the targets' errors scaled for their RMS
+    return ev.residual[:n] * np.sqrt(n), ev.info
+
+
+def _check(
+    specs: tuple[FemuSpecModel, FemuSpecModel],
+    tubes: list[str],
+    source: str,
+    design: dict[str, float],
+) -> SharedCheck:
+    """One FE run per wall of ``design`` in the joint model of all walls (``tubes`` in order),
+    and one per delamination depth (``specs``: the walls', the delaminations')."""
+    errors, info = _wall_errors(specs[0], design)
+    delam, _ = _wall_errors(specs[1], design)
     return SharedCheck(
         source=source,
         design=dict(design),
-        time_per_view_s=ev.info["time_per_view_s"],
+        time_per_view_s=info["time_per_view_s"],
         errors_m={t: float(e) for t, e in zip(tubes, errors, strict=True)},
-        feasible=ev.info["feasible"] == 1.0,
+        feasible=info["feasible"] == 1.0,
+        delamination_errors={
+            f"{d * 1e3:g}": float(e / d) for d, e in zip(DELAMINATION_DEPTHS_M, delam, strict=True)
+        },
     )
+
+
+def _delamination_spec(
+    fluxes: list[WallFlux], twin: TwinOptionsModel, seed: int, quick: bool
+) -> FemuSpecModel:
+    """The delamination depths lit at WEAK_LIGHTING of the weakest Table 2 wall, one pixel."""
+    weakest = min(fluxes, key=lambda f: f.apparent_per_watt_w_m2)
+    weak = replace(weakest, per_watt_w_m2=weakest.per_watt_w_m2 * WEAK_LIGHTING)
+    depths = list(DELAMINATION_DEPTHS_M)
+    spec = _spec(depths, [weak] * len(depths), twin, 3 + (1 << 4), seed, quick)
+    return spec.model_copy(update={"noise_pixels": 1})
 
 
 def design_sequence(
@@ -228,27 +273,31 @@ def design_sequence(
         result, cached = _cached_femu(spec, cache_dir, executor)
         tubes.append(TubeDesign(f, nominal_walls_m[f.tube], result, cached))
     names = [t.flux.tube for t in tubes]
-    joint = _spec([t.nominal_m for t in tubes], seen, twin, budget, seed, quick)
-    tol = joint.tolerance_m
+    specs = (
+        _spec([t.nominal_m for t in tubes], seen, twin, budget, seed, quick),
+        _delamination_spec(seen, twin, seed, quick),
+    )
+    tol = specs[0].tolerance_m
     report(len(seen) / (len(seen) + 1), "checking the per-tube optima on every wall")
     order = sorted(tubes, key=lambda t: t.femu.design.time_per_view_s if t.femu.design else 0)
+    candidates = [(t.flux.tube, t.chosen) for t in order]
+    # the paper's protocol last: what the inspection falls back to when no design serves all
+    paper = {
+        "power_w": PAPER_EXCITATION.power_w,
+        "pulse_s": PAPER_DWELL.pulse_s,
+        # --quick's fixed frame rate: the quick twin's own 10 Hz record of the protocol
+        "frame_rate_hz": QUICK_FRAME_RATE_HZ if quick else PAPER_SAMPLING.frame_rate_hz,
+        "cooling_s": PAPER_DWELL.cooling_s,
+    }
+    candidates.append(("paper's protocol", paper))
     checks: list[SharedCheck] = []
-    chosen = None
-    for t in order:
-        c = _check(joint, names, t.flux.tube, t.chosen)
-        checks.append(c)
-        if c.feasible and max(abs(e) for e in c.errors_m.values()) <= tol:
-            chosen = c
+    for source, design in candidates:
+        checks.append(_check(specs, names, source, design))
+        if checks[-1].passes(tol):
             break
-    shared = None
-    if chosen is None:  # no tube's optimum serves every wall: one design shared by all
-        shared, _ = _cached_femu(joint, cache_dir, executor)
-        assert shared.design is not None
-        c = _check(joint, names, "shared", shared.design.chosen)
-        checks.append(c)
-        chosen = c
-    ok = chosen.feasible and max(abs(e) for e in chosen.errors_m.values()) <= tol
-    if not ok:  # the most accurate candidate
+    chosen = checks[-1]
+    ok = chosen.passes(tol)
+    if not ok:  # the most accurate candidate on the walls
         chosen = min(checks, key=lambda c: max(abs(e) for e in c.errors_m.values()))
     d = chosen.design
     rate = float(d["frame_rate_hz"])
@@ -266,7 +315,6 @@ def design_sequence(
         checks=tuple(checks),
         chosen=chosen,
         within_tolerance=ok,
-        shared_femu=shared,
     )
 
 

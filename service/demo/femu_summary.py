@@ -70,6 +70,7 @@ def femu_summary(
             **_sequence_row(d["power_w"], d["pulse_s"], d["frame_rate_hz"], d["cooling_s"]),
             "from": sequence.chosen.source,
             "model_errors_mm": {k: v * 1e3 for k, v in sequence.chosen.errors_m.items()},
+            "delamination_relative_errors": sequence.chosen.delamination_errors,
             "within_tolerance": sequence.within_tolerance,
         },
         "paper_protocol": {
@@ -87,6 +88,16 @@ def femu_summary(
         "cycle_time_s": plan.motion.cycle_time_s,
         "paper_cycle_time_s": paper_cycle_time_s,
         "fe_calls": sequence.fe_calls,
+        "checks": [
+            {
+                "from": c.source,
+                "time_per_view_s": c.time_per_view_s,
+                "max_wall_error_mm": max(abs(e) for e in c.errors_m.values()) * 1e3,
+                "delamination_relative_errors": c.delamination_errors,
+                "feasible": c.feasible,
+            }
+            for c in sequence.checks
+        ],
     }
     if material is not None:
         out["material"] = {
@@ -106,10 +117,8 @@ def femu_summary(
 
 
 def femu_convergence(sequence: DesignedSequence) -> dict[str, list[tuple[int, float]]]:
-    """Per tube (and the joint run, if any): (FE call, objective) of every run."""
+    """Per tube: (FE call, objective) of every run."""
     runs = {t.flux.tube: t.femu for t in sequence.tubes}
-    if sequence.shared_femu is not None:
-        runs["all walls"] = sequence.shared_femu
     return {k: [(r.index + 1, r.objective) for r in v.history] for k, v in runs.items()}
 
 

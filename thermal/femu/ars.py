@@ -192,6 +192,59 @@ def _zoomed(
     return LinearSurrogate(sur.points[near], sur.values[near]), True
 
 
+def _surrogate_step(
+    s: _Start,
+    problem: _Problem,
+    sur: LinearSurrogate,
+    free: list[int],
+    box: tuple[np.ndarray, np.ndarray],
+    options: ARSOptions,
+    seed: int,
+) -> np.ndarray | None:
+    """The GA's minimum of the surrogate over start s's region (the free axes moving), if it
+    is new (not near a run) and promises better than the incumbent."""
+    lo, hi = box
+    fixed = s.centre.copy()
+
+    def batch(z: np.ndarray) -> np.ndarray:
+        pts = np.repeat(fixed[None, :], z.shape[0], axis=0)
+        pts[:, free] = z
+        return sur.objective(pts)
+
+    ga = gray_ga_minimize(
+        batch,
+        np.stack([lo[free], hi[free]], axis=1),
+        resolution=np.maximum((hi[free] - lo[free]) * options.ga_resolution, 1e-12),
+        options=options.ga,
+        seed=seed,
+        initial=s.centre[free][None, :],
+    )
+    cand = fixed.copy()
+    cand[free] = ga.x
+    nearest = np.min(np.linalg.norm(problem.unit_points() - cand, axis=1))
+    incumbent_obj = problem.ev.runs[s.incumbent].objective
+    if nearest > options.duplicate_tol * s.h and ga.fun < incumbent_obj:
+        return cand
+    return None
+
+
+def _axial_pair(s: _Start, problem: _Problem, axes: tuple[int, ...]) -> list[np.ndarray]:
+    """The axial pair of the next active axis that still has an unrun point (or none)."""
+    for _ in range(len(axes)):
+        axis = axes[s.cursor % len(axes)]
+        s.cursor += 1
+        pts = []
+        for sign in (1.0, -1.0):
+            p = s.centre.copy()
+            p[axis] = np.clip(p[axis] + sign * s.h, 0.0, 1.0)
+            if p[axis] != s.centre[axis] and problem.ev.lookup(problem.to_x(p)) is None:
+                pts.append(p)
+        if pts:
+            s.pair = (axis, s.centre.copy(), s.h)
+            return pts
+    return []
+
+
 def _propose(
     s: _Start,
     problem: _Problem,
@@ -205,28 +258,10 @@ def _propose(
     lo = np.clip(s.centre - s.h, 0.0, 1.0)
     hi = np.clip(s.centre + s.h, 0.0, 1.0)
     free = [i for i in axes if hi[i] > lo[i]]
-    incumbent_obj = problem.ev.runs[s.incumbent].objective
     # A linear interpolant of a scalar objective has its minimum at a run: no news to find.
     if free and residual:
-        fixed = s.centre.copy()
-
-        def batch(z: np.ndarray) -> np.ndarray:
-            pts = np.repeat(fixed[None, :], z.shape[0], axis=0)
-            pts[:, free] = z
-            return sur.objective(pts) if residual else sur(pts)[:, 0]
-
-        ga = gray_ga_minimize(
-            batch,
-            np.stack([lo[free], hi[free]], axis=1),
-            resolution=np.maximum((hi[free] - lo[free]) * options.ga_resolution, 1e-12),
-            options=options.ga,
-            seed=seed,
-            initial=s.centre[free][None, :],
-        )
-        cand = fixed.copy()
-        cand[free] = ga.x
-        nearest = np.min(np.linalg.norm(problem.unit_points() - cand, axis=1))
-        if nearest > options.duplicate_tol * s.h and ga.fun < incumbent_obj:
+        cand = _surrogate_step(s, problem, sur, free, (lo, hi), options, seed)
+        if cand is not None:
             return [cand], True
     # Scalar objective: the 1-D quadratic through the last axial pair and its centre (the
     # central-composite response surface along one axis) gives the next point.
@@ -239,20 +274,7 @@ def _propose(
         s.move = None
         if problem.ev.lookup(problem.to_x(p)) is None:
             return [p], False
-    # The axial pair of the next active axis that still has an unrun point.
-    for _ in range(len(axes)):
-        axis = axes[s.cursor % len(axes)]
-        s.cursor += 1
-        pts = []
-        for sign in (1.0, -1.0):
-            p = s.centre.copy()
-            p[axis] = np.clip(p[axis] + sign * s.h, 0.0, 1.0)
-            if p[axis] != s.centre[axis] and problem.ev.lookup(problem.to_x(p)) is None:
-                pts.append(p)
-        if pts:
-            s.pair = (axis, s.centre.copy(), s.h)
-            return pts, False
-    return [], False
+    return _axial_pair(s, problem, axes), False
 
 
 def _axial_vertex(s: _Start, problem: _Problem) -> np.ndarray | None:
@@ -465,12 +487,8 @@ def ars_minimize(
     starts, influence, major = _begin(problem, options)
     _search(problem, starts, major, options, seed)
     clusters = _clusters(starts, problem, options.cluster_tol)
-    obj = problem.objectives()
     if tolerance is None:
-        spread = (
-            np.ptp(obj[:n_ccd][np.isfinite(obj[:n_ccd])]) if np.isfinite(obj[:n_ccd]).any() else 0.0
-        )
-        tolerance = 0.05 * float(spread) if spread > 0 else 1e-12
+        tolerance = _start_spread_tolerance(problem.objectives()[:n_ccd])
     best = problem.ev.best
     votes = sum(c.votes for c in clusters)
     return ARSResult(
@@ -487,6 +505,14 @@ def ars_minimize(
         majority=clusters[0].votes * 2 > votes,
         illposed=illposedness(problem.ev.runs, b, clusters, tolerance, options.cluster_tol),
     )
+
+
+def _start_spread_tolerance(start_objectives: np.ndarray) -> float:
+    """5 % of the spread of the central-composite start's objectives (the default tolerance
+    of the ill-posedness check; 1e-12 on a flat start)."""
+    finite = start_objectives[np.isfinite(start_objectives)]
+    spread = float(np.ptp(finite)) if finite.size else 0.0
+    return 0.05 * spread if spread > 0 else 1e-12
 
 
 @dataclass(frozen=True)

@@ -221,17 +221,8 @@ def gray_ga_minimize(
     history = [float(fit.min())]
     stall = 0
     for _ in range(options.generations - 1):
-        order = np.argsort(fit, kind="stable")
-        elite = pop[order[: options.elite]]
-        n_child = options.population - options.elite
-        parents = pop[_tournament(fit, options.tournament, n_child + (n_child % 2), rng)]
-        children = _crossover(parents, options.crossover_rate, rng)[:n_child]
-        children ^= rng.random(children.shape) < p_mut
-        xc = decode(children, b, bits, options.encoding)
-        fc = _evaluate(fn, xc)
-        n_eval += xc.shape[0]
-        pop = np.concatenate([elite, children])
-        fit = np.concatenate([fit[order[: options.elite]], fc])
+        pop, fit, n_new = _generation(fn, pop, fit, (b, bits), p_mut, options, rng)
+        n_eval += n_new
         best = float(fit.min())
         stall = stall + 1 if best >= history[-1] else 0
         history.append(best)
@@ -245,6 +236,31 @@ def gray_ga_minimize(
         best_per_generation=np.asarray(history),
         bits=bits,
     )
+
+
+def _generation(
+    fn: BatchFunction,
+    pop: np.ndarray,
+    fit: np.ndarray,
+    code: tuple[np.ndarray, tuple[int, ...]],
+    p_mut: float,
+    options: GAOptions,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """One generation: elitism, tournament, crossover, mutation; (population, fitness,
+    evaluations spent). ``code`` is the (bounds, bits per parameter) of the chromosome."""
+    b, bits = code
+    order = np.argsort(fit, kind="stable")
+    elite = pop[order[: options.elite]]
+    n_child = options.population - options.elite
+    parents = pop[_tournament(fit, options.tournament, n_child + (n_child % 2), rng)]
+    children = _crossover(parents, options.crossover_rate, rng)[:n_child]
+    children ^= rng.random(children.shape) < p_mut
+    xc = decode(children, b, bits, options.encoding)
+    fc = _evaluate(fn, xc)
+    pop = np.concatenate([elite, children])
+    fit = np.concatenate([fit[order[: options.elite]], fc])
+    return pop, fit, int(xc.shape[0])
 
 
 def encode(x: np.ndarray, bounds: np.ndarray, bits: Sequence[int], encoding: str) -> np.ndarray:
