@@ -20,6 +20,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import socket
@@ -28,18 +29,21 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 
 from api_schemas.thermal import LaminateModel, SimulationSpecModel
+from thermal.boundary import Boundary
+from thermal.excitation import Excitation
 from thermal.femu import BatchEvaluator, GAOptions, ars_minimize, gray_ga_minimize
 from thermal.femu.ars import ARSCall
 from thermal.femu.design import PAPER_TIME_PER_VIEW_S, DesignObjective, design_excitation
 from thermal.femu.material import MaterialObjective, measured_curve, with_diffusivity
 from thermal.femu.objective import CameraNoise, add_camera_noise
-from thermal.simulate import SimulationSpec
+from thermal.laminate import Laminate
+from thermal.simulate import simulate_spec
 
 SEEDS = (0, 1, 2, 3, 4)
 ARS_BUDGET = 150
@@ -51,14 +55,17 @@ DESIGN_BOUNDS = np.array([[100.0, 500.0], [2.0, 20.0], [5.0, 50.0], [3.0, 30.0]]
 
 def _material_problem() -> tuple[Callable[[np.ndarray], object], np.ndarray]:
     spec = SimulationSpecModel(laminate=LaminateModel(preset="paper_cfrp", thickness_m=2.64e-3))
-    base = SimulationSpec.from_schema(spec.model_copy(update={"model": "fe1d"}))
-    sim = dataclasses.replace(
-        base,
-        laminate=with_diffusivity(base.laminate, 3.9e-7),
-        excitation=dataclasses.replace(base.excitation, absorbed_fraction=0.82),
-        boundary=dataclasses.replace(base.boundary, h_front_w_m2k=14.0, h_back_w_m2k=14.0),
+    fe1d = spec.model_copy(update={"model": "fe1d"})
+    bnd = Boundary.from_schema(fe1d.boundary)
+    record = simulate_spec(
+        fe1d,
+        laminate=with_diffusivity(Laminate.from_schema(fe1d.laminate), 3.9e-7),
+        excitation=dataclasses.replace(
+            Excitation.from_schema(fe1d.excitation), absorbed_fraction=0.82
+        ),
+        boundary=dataclasses.replace(bnd, h_front_w_m2k=14.0, h_back_w_m2k=14.0),
     )
-    noisy = add_camera_noise(sim.run(), CameraNoise(netd_k=0.05, pixels=16, seed=3))
+    noisy = add_camera_noise(record, CameraNoise(netd_k=0.05, pixels=16, seed=3))
     names = ("diffusivity_m2s", "absorbed_fraction", "h_w_m2k")
     return MaterialObjective(spec, names, measured_curve(noisy)), np.array(
         [[2e-7, 8e-7], [0.5, 1.0], [2.0, 30.0]]
@@ -213,16 +220,13 @@ def _design_objective(model: str, target: float) -> DesignObjective:
     return DesignObjective(spec, DESIGN_NAMES, (target,), time_weight=3.0)  # the SPEC default
 
 
-def _section_dask() -> str:
-    from service.executor import dask_executor
-
+@contextlib.contextmanager
+def _dask_cluster(address: str) -> Iterator[Callable[[str], None]]:
+    """A dask scheduler at ``address`` (subprocess); yields ``add_worker(name)``; stops all."""
     dask_bin = str(Path(sys.executable).parent / "dask")
     repo = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": str(repo)}
-    address = f"tcp://127.0.0.1:{_free_port()}"
     procs: list[subprocess.Popen[bytes]] = []
-    objective = _design_objective("fe1d", 2.64e-3)
-    budget = 40
     with tempfile.TemporaryDirectory() as tmp:
 
         def spawn(*args: str) -> None:
@@ -234,47 +238,13 @@ def _section_dask() -> str:
             )
 
         def worker(name: str) -> None:
-            spawn(
-                "worker",
-                address,
-                "--name",
-                name,
-                "--nthreads",
-                "1",
-                "--no-nanny",
-                "--no-dashboard",
-                "--host",
-                "127.0.0.1",
-                "--death-timeout",
-                "60",
-            )
+            spawn("worker", address, "--name", name, "--nthreads", "1", "--no-nanny",
+                  "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60")  # fmt: skip
 
         try:
-            spawn(
-                "scheduler",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                address.rsplit(":", 1)[1],
-                "--no-dashboard",
-            )
-            worker("w0")
-            t0 = time.perf_counter()
-            local = design_excitation(objective, ARSCall(DESIGN_BOUNDS, budget, 0))
-            t_local = time.perf_counter() - t0
-            times = {}
-            for n in (1, 2):
-                if n == 2:
-                    worker("w1")
-                ex = dask_executor(address, timeout_s=90)
-                ex._client.wait_for_workers(n, timeout=90)  # type: ignore[attr-defined]
-                t0 = time.perf_counter()
-                out = design_excitation(objective, ARSCall(DESIGN_BOUNDS, budget, 0, ex))
-                times[n] = time.perf_counter() - t0
-                ex.shutdown()
-                same = [r.objective for r in out.ars.runs] == [r.objective for r in local.ars.runs]
-                if not same:
-                    return "### Dask\n\nERROR: the Dask run differs from the local run\n"
+            port = address.rsplit(":", 1)[1]
+            spawn("scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard")
+            yield worker
         finally:
             for p in procs:
                 p.terminate()
@@ -283,6 +253,32 @@ def _section_dask() -> str:
                     p.wait(timeout=20)
                 except subprocess.TimeoutExpired:
                     p.kill()
+
+
+def _section_dask() -> str:
+    from service.executor import dask_executor
+
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    objective = _design_objective("fe1d", 2.64e-3)
+    budget = 40
+    with _dask_cluster(address) as add_worker:
+        add_worker("w0")
+        t0 = time.perf_counter()
+        local = design_excitation(objective, ARSCall(DESIGN_BOUNDS, budget, 0))
+        t_local = time.perf_counter() - t0
+        times = {}
+        for n in (1, 2):
+            if n == 2:
+                add_worker("w1")
+            ex = dask_executor(address, timeout_s=90)
+            ex._client.wait_for_workers(n, timeout=90)  # type: ignore[attr-defined]
+            t0 = time.perf_counter()
+            out = design_excitation(objective, ARSCall(DESIGN_BOUNDS, budget, 0, ex))
+            times[n] = time.perf_counter() - t0
+            ex.shutdown()
+            same = [r.objective for r in out.ars.runs] == [r.objective for r in local.ars.runs]
+            if not same:
+                return "### Dask\n\nERROR: the Dask run differs from the local run\n"
     batches = local.ars.n_batches
     return "\n".join(
         [

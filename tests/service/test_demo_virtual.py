@@ -29,7 +29,8 @@ def test_tube_patch_follows_the_paper_sequence() -> None:
 
 @pytest.mark.slow
 def test_demo_writes_a_consistent_inspection(tmp_path: Path) -> None:
-    result = run_demo(tmp_path)
+    # the default FEMU path is the quick demo's (test_report_demo.py); here the paper's sequence
+    result = run_demo(tmp_path, femu=False)
     names = {f.name for f in result.files}
     assert {"cell_emission_map.png", "trajectory.png", "thickness.png"} <= names
     for f in result.files:

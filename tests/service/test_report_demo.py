@@ -33,13 +33,13 @@ def quick_demo(quick_run: tuple[Path, DemoResult]) -> Path:
 def test_report_images_exist_and_are_not_blank(quick_demo: Path) -> None:
     doc = (quick_demo / "report.html").read_text()
     images = re.findall(r'<img src="data:image/png;base64,([^"]+)"', doc)
-    assert len(images) == 7  # Fig. 7, path, Fig. 8, Fig. 9, thickness, trajectory, thermograms
+    # Fig. 7, path, Fig. 8, Fig. 9, thickness, FEMU convergence, trajectory, thermograms
+    assert len(images) == 8
     for data in images:
         px = np.asarray(Image.open(io.BytesIO(base64.b64decode(data))).convert("L"), dtype=float)
         assert px.shape[0] > 300 and px.std() > 10.0
     assert re.findall(r'src="(?!data:)', doc) == [] and "<link" not in doc and "<script" not in doc
-    names = [n for k, n in PNG_FILES.items() if k != "convergence"]  # no optimiser yet
-    for name in (*names, "cell_emission_map.png", "thickness.png"):
+    for name in (*PNG_FILES.values(), "cell_emission_map.png", "thickness.png"):
         assert (quick_demo / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -141,3 +141,38 @@ def test_defect_outline_convergence_and_extra_figures(
     px = np.asarray(Image.open(tmp_path / "thickness_map.png").convert("RGB"), dtype=int)
     red = (px[..., 0] > 200) & (px[..., 1] < 70) & (px[..., 2] < 70)
     assert red.sum() > 20, "the defect outline must show on the thickness map"
+
+
+@pytest.mark.slow
+def test_the_quick_demo_records_the_femu_design_and_the_fitted_material(
+    quick_run: tuple[Path, DemoResult],
+) -> None:
+    """FEMU is on by default: a designed excitation inside Table 1, dwelt at every view, and
+    the laminate fitted on the reference area close to the twin's own."""
+    out, result = quick_run
+    s = json.loads((out / "summary.json").read_text())
+    f = s["femu"]
+    d = f["designed"]
+    assert 100 <= d["power_w"] <= 500 and 2 <= d["pulse_s"] <= 20 and 5 <= d["frame_rate_hz"] <= 50
+    assert [t["tube"] for t in f["tubes"]] == list(TABLE2_MM)
+    for t in f["tubes"]:  # each tube's optimum inside Table 1, lit by the twin's lamp
+        o = t["optimum"]
+        assert 100 <= o["power_w"] <= 500 and 2 <= o["pulse_s"] <= 20
+        assert 5 <= o["frame_rate_hz"] <= 50 and t["absorbed_flux_w_m2"] > 0
+    # the robot dwells the designed sequence at every view, and the twin records it
+    seq = result.sequence
+    assert seq is not None and f["time_per_view_s"] == pytest.approx(seq.time_per_view_s)
+    assert s["dwell_time_s"] == pytest.approx(s["viewpoints_visited"] * seq.time_per_view_s)
+    assert s["cycle_time_s"] == pytest.approx(f["cycle_time_s"])
+    assert f["paper_time_per_view_s"] == 26.0
+    assert f["paper_cycle_time_s"] == pytest.approx(
+        s["motion_time_s"] + s["viewpoints_visited"] * 26.0, rel=1e-6
+    )
+    # material updating: the plies' diffusivity within 5 % of the twin's (a 78-pixel reference
+    # of the quick twin's coarse record), the absorbed fraction within 5 %
+    m = f["material"]
+    assert abs(m["relative_error"]["diffusivity_m2s"]) < 0.05, m
+    assert abs(m["relative_error"]["absorbed_fraction"]) < 0.05, m
+    assert m["rms_misfit_k"] < 0.02  # the noise floor: 50 mK over the reference's pixels
+    doc = (out / "report.html").read_text()
+    assert "paper&#x27;s protocol" in doc or "paper's protocol" in doc
