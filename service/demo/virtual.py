@@ -9,6 +9,14 @@ noise is added, and both thickness methods recover the wall. The model-based met
 the exact quadrupole model with linearised losses — a different model and discretisation from
 the one that made the data, but the same laminate, so its figure measures noise and model-form
 robustness, not material uncertainty; the blind-frequency method (the paper's) is model-free.
+
+With FEMU (the default), the sequence the robot dwells and the twin records is designed per
+Table 2 tube: FEMU's 1-D design model is lit with the absorbed flux the twin's lamp puts on
+that wall from the pose that records it (incidence, distance, beam shape, lag) and seen through
+its directional emissivity, and the shortest per-tube optimum that resolves every wall and a
+shallow delamination on a weakly lit face is shared by all views. The laminate (ply
+diffusivity, absorbed fraction, convection) is then fitted on the seat tube's reference area
+of one twin record, and every view is processed with the fitted laminate.
 """
 
 from __future__ import annotations
