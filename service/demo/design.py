@@ -239,6 +239,36 @@ def _delamination_spec(
     return spec.model_copy(update={"noise_pixels": 1})
 
 
+def _shared_choice(
+    tubes: list[TubeDesign], specs: tuple[FemuSpecModel, FemuSpecModel], quick: bool
+) -> tuple[list[SharedCheck], SharedCheck, bool]:
+    """The shortest candidate (per-tube optima, then the paper's protocol) passing every
+    wall and delamination check; (the checks run, the chosen one, whether it passes)."""
+    names = [t.flux.tube for t in tubes]
+    tol = specs[0].tolerance_m
+    order = sorted(tubes, key=lambda t: t.femu.design.time_per_view_s if t.femu.design else 0)
+    candidates = [(t.flux.tube, t.chosen) for t in order]
+    # the paper's protocol last: what the inspection falls back to when no design serves all
+    paper = {
+        "power_w": PAPER_EXCITATION.power_w,
+        "pulse_s": PAPER_DWELL.pulse_s,
+        # --quick's fixed frame rate: the quick twin's own 10 Hz record of the protocol
+        "frame_rate_hz": QUICK_FRAME_RATE_HZ if quick else PAPER_SAMPLING.frame_rate_hz,
+        "cooling_s": PAPER_DWELL.cooling_s,
+    }
+    candidates.append(("paper's protocol", paper))
+    checks: list[SharedCheck] = []
+    for source, design in candidates:
+        checks.append(_check(specs, names, source, design))
+        if checks[-1].passes(tol):
+            break
+    chosen = checks[-1]
+    ok = chosen.passes(tol)
+    if not ok:  # the most accurate candidate on the walls
+        chosen = min(checks, key=lambda c: max(abs(e) for e in c.errors_m.values()))
+    return checks, chosen, ok
+
+
 def design_sequence(
     nominal_walls_m: dict[str, float],
     fluxes: tuple[WallFlux, ...],
@@ -272,33 +302,12 @@ def design_sequence(
         spec = _spec([nominal_walls_m[f.tube]], [f], twin, budget, seed, quick)
         result, cached = _cached_femu(spec, cache_dir, executor)
         tubes.append(TubeDesign(f, nominal_walls_m[f.tube], result, cached))
-    names = [t.flux.tube for t in tubes]
     specs = (
         _spec([t.nominal_m for t in tubes], seen, twin, budget, seed, quick),
         _delamination_spec(seen, twin, seed, quick),
     )
-    tol = specs[0].tolerance_m
     report(len(seen) / (len(seen) + 1), "checking the per-tube optima on every wall")
-    order = sorted(tubes, key=lambda t: t.femu.design.time_per_view_s if t.femu.design else 0)
-    candidates = [(t.flux.tube, t.chosen) for t in order]
-    # the paper's protocol last: what the inspection falls back to when no design serves all
-    paper = {
-        "power_w": PAPER_EXCITATION.power_w,
-        "pulse_s": PAPER_DWELL.pulse_s,
-        # --quick's fixed frame rate: the quick twin's own 10 Hz record of the protocol
-        "frame_rate_hz": QUICK_FRAME_RATE_HZ if quick else PAPER_SAMPLING.frame_rate_hz,
-        "cooling_s": PAPER_DWELL.cooling_s,
-    }
-    candidates.append(("paper's protocol", paper))
-    checks: list[SharedCheck] = []
-    for source, design in candidates:
-        checks.append(_check(specs, names, source, design))
-        if checks[-1].passes(tol):
-            break
-    chosen = checks[-1]
-    ok = chosen.passes(tol)
-    if not ok:  # the most accurate candidate on the walls
-        chosen = min(checks, key=lambda c: max(abs(e) for e in c.errors_m.values()))
+    checks, chosen, ok = _shared_choice(tubes, specs, quick)
     d = chosen.design
     rate = float(d["frame_rate_hz"])
     return DesignedSequence(

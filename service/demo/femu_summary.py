@@ -15,6 +15,7 @@ from service.demo.design import (
     PAPER_SAMPLING,
     PAPER_TIME_PER_VIEW_S,
     DesignedSequence,
+    TubeDesign,
 )
 from service.demo.material import ReferenceFit
 from service.report import TableBlock
@@ -33,6 +34,28 @@ def _sequence_row(power_w: float, pulse_s: float, rate_hz: float, cooling_s: flo
     }
 
 
+def _tube_row(t: TubeDesign) -> dict[str, Any]:
+    design = t.femu.design
+    assert design is not None  # design mode always reports its chosen design
+    f = t.flux
+    return {
+        "tube": f.tube,
+        "nominal_mm": t.nominal_m * 1e3,
+        "pose_index": f.pose_index,
+        "absorbed_flux_w_m2": f.absorbed_flux_w_m2,
+        "absorbed_flux_per_watt_w_m2": f.per_watt_w_m2,
+        "emissivity": f.emissivity,
+        "lamp_incidence_deg": math.degrees(f.lamp_incidence_rad),
+        "view_incidence_deg": math.degrees(f.view_incidence_rad),
+        "optimum": design.chosen,
+        "time_per_view_s": design.time_per_view_s,
+        "model_error_mm": design.max_thickness_error_m * 1e3,
+        "within_tolerance": design.within_tolerance,
+        "fe_calls": t.femu.fe_calls,
+        "cached": t.cached,
+    }
+
+
 def femu_summary(
     sequence: DesignedSequence,
     material: ReferenceFit | None,
@@ -41,29 +64,7 @@ def femu_summary(
 ) -> dict[str, Any]:
     """summary.json's ``femu`` block (SI, plus mm where people read walls)."""
     d = sequence.chosen.design
-    tubes = []
-    for t in sequence.tubes:
-        design = t.femu.design
-        assert design is not None  # design mode always reports its chosen design
-        f = t.flux
-        tubes.append(
-            {
-                "tube": f.tube,
-                "nominal_mm": t.nominal_m * 1e3,
-                "pose_index": f.pose_index,
-                "absorbed_flux_w_m2": f.absorbed_flux_w_m2,
-                "absorbed_flux_per_watt_w_m2": f.per_watt_w_m2,
-                "emissivity": f.emissivity,
-                "lamp_incidence_deg": math.degrees(f.lamp_incidence_rad),
-                "view_incidence_deg": math.degrees(f.view_incidence_rad),
-                "optimum": design.chosen,
-                "time_per_view_s": design.time_per_view_s,
-                "model_error_mm": design.max_thickness_error_m * 1e3,
-                "within_tolerance": design.within_tolerance,
-                "fe_calls": t.femu.fe_calls,
-                "cached": t.cached,
-            }
-        )
+    tubes = [_tube_row(t) for t in sequence.tubes]
     out: dict[str, Any] = {
         "tubes": tubes,
         "designed": {
@@ -181,18 +182,18 @@ def femu_blocks(s: Mapping[str, Any]) -> tuple[TableBlock, ...]:
             float_format="{:.2f}",
         ),
     ]
-    m = s.get("material")
-    if m is not None:
-        blocks.append(
-            TableBlock(
-                ("parameter", "fitted", "twin's true", "error"),
-                tuple(
-                    (k, m["fitted"][k], m["true"][k], f"{m['relative_error'][k]:+.2%}")
-                    for k in m["fitted"]
-                ),
-                caption=f"Material updating on the {m['tube']} reference area ({m['pixels']} "
-                f"pixels of view {m['pose_index']}; RMS misfit {m['rms_misfit_k']:.3f} K)",
-                float_format="{:.4g}",
-            )
-        )
+    if s.get("material") is not None:
+        blocks.append(_material_block(s["material"]))
     return tuple(blocks)
+
+
+def _material_block(m: Mapping[str, Any]) -> TableBlock:
+    return TableBlock(
+        ("parameter", "fitted", "twin's true", "error"),
+        tuple(
+            (k, m["fitted"][k], m["true"][k], f"{m['relative_error'][k]:+.2%}") for k in m["fitted"]
+        ),
+        caption=f"Material updating on the {m['tube']} reference area ({m['pixels']} "
+        f"pixels of view {m['pose_index']}; RMS misfit {m['rms_misfit_k']:.3f} K)",
+        float_format="{:.4g}",
+    )
