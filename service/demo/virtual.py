@@ -22,7 +22,9 @@ of one twin record, and every view is processed with the fitted laminate.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -252,10 +254,20 @@ def _inspection_summary(vi: VirtualInspection, defect: Delamination) -> dict[str
 
 
 def _femu_design(
-    part: Part, plan: InspectionPlan, quick: bool, seed: int, out_dir: Path, report: Progress
+    part: Part,
+    plan: InspectionPlan,
+    quick: bool,
+    seed: int,
+    out_dir: Path,
+    report: Progress,
+    executor: Executor | None,
 ) -> tuple[InspectionPlan, DesignedSequence]:
     """FEMU per Table 2 wall, lit as the twin lights it from the planned poses; the plan
-    re-timed with the designed dwell."""
+    re-timed with the designed dwell. Without an executor the FE batches run on a local
+    process pool of every core (FEMU's result is the same on any executor)."""
+    if executor is None:
+        with ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            return _femu_design(part, plan, quick, seed, out_dir, report, pool)
     poses = [plan.coverage.viewpoints[k].pose for k in plan.motion.order]
     lighting = DigitalTwin(part, plan.cell, Camera(), twin_options(quick))
     fluxes = table2_fluxes(part, plan.cell, lighting, poses)
@@ -271,6 +283,7 @@ def _femu_design(
         seed=seed,
         quick=quick,
         cache_dir=out_dir / "femu_cache",
+        executor=executor,
         progress=lambda f, m: report("femu", 0.43 + 0.05 * f, m),
     )
     return retimed(plan, sequence.dwell), sequence
@@ -283,6 +296,7 @@ def run_demo(
     quick: bool = False,
     execute: bool = True,
     femu: bool = True,
+    executor: Executor | None = None,
 ) -> DemoResult:
     """Plan, execute (RSI simulator) and evaluate the virtual inspection of the demo frame;
     write results to ``out_dir`` (with ``quick``, the planning settings of
@@ -292,7 +306,8 @@ def run_demo(
     own lighting from the planned poses (``service.demo.design``; the motion dwells it and
     the twin records it) and fits the laminate on a reference area of one twin record
     (``service.demo.material``; every view is processed with the fitted laminate). Off: the
-    paper's sequence and the paper laminate.
+    paper's sequence and the paper laminate. ``executor`` runs FEMU's FE batches (default: a
+    local process pool).
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     report = progress or (lambda stage, fraction, message: None)
@@ -307,7 +322,7 @@ def run_demo(
     sequence, paper_cycle_s = None, plan.motion.cycle_time_s  # planned with the paper's dwell
     if femu:
         report("femu", 0.43, "FEMU: the shortest sequence resolving every Table 2 wall")
-        plan, sequence = _femu_design(part, plan, quick, seed, out_dir, report)
+        plan, sequence = _femu_design(part, plan, quick, seed, out_dir, report, executor)
     executed = None
     poses = [plan.coverage.viewpoints[k].pose for k in plan.motion.order]
     if execute:
