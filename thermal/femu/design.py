@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +31,7 @@ import numpy as np
 from api_schemas.analysis import AnalysisOptionsModel
 from api_schemas.thermal import SimulationSpecModel
 from thermal.errors import ThermalError
-from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize
+from thermal.femu.ars import ARSCall, ARSResult
 from thermal.femu.evaluator import Evaluation, FERun
 from thermal.femu.objective import CameraNoise, add_camera_noise, pipeline_thickness
 from thermal.simulate import simulate_spec
@@ -88,6 +87,9 @@ class DesignObjective:
     noise: CameraNoise = field(default_factory=CameraNoise)
     limits: DesignLimits = field(default_factory=DesignLimits)
     time_weight: float = 0.0
+    # absorbed flux per electrical watt at each target's point (W/m^2 per W, one per target;
+    # empty: the spec's own footprint) - how the cell's lamp lights each point from its pose
+    flux_per_watt_w_m2: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         bad = [n for n in self.names if n not in DESIGN_PARAMETERS]
@@ -98,6 +100,12 @@ class DesignObjective:
             )
         if not self.targets_m or min(self.targets_m) <= 0:
             raise DesignError(f"target_thickness_m must be > 0 m; got {list(self.targets_m)}")
+        flux = self.flux_per_watt_w_m2
+        if flux and (len(flux) != len(self.targets_m) or min(flux) <= 0):
+            raise DesignError(
+                "absorbed_flux_per_watt_w_m2: one value > 0 W/m^2 per W for each target "
+                f"thickness ({len(self.targets_m)}); got {list(flux)}"
+            )
         if self.default_cooling_s <= 0:
             raise DesignError(
                 "sampling.duration_s must exceed excitation.pulse_s (the cooling record)"
@@ -127,16 +135,17 @@ class DesignObjective:
     def time_per_view_s(self, design: Mapping[str, float]) -> float:
         return self.cold_s + design["pulse_s"] + design["cooling_s"]
 
-    def _spec_for(self, design: Mapping[str, float], thickness_m: float) -> SimulationSpecModel:
+    def _spec_for(self, design: Mapping[str, float], target: int) -> SimulationSpecModel:
         fr = design["frame_rate_hz"]
         cold = max(2, round(self.cold_s * fr))
         s = self.spec
+        excitation = {"power_w": design["power_w"], "pulse_s": design["pulse_s"]}
+        if self.flux_per_watt_w_m2:
+            excitation["absorbed_flux_w_m2"] = design["power_w"] * self.flux_per_watt_w_m2[target]
         return s.model_copy(
             update={
-                "laminate": s.laminate.model_copy(update={"thickness_m": thickness_m}),
-                "excitation": s.excitation.model_copy(
-                    update={"power_w": design["power_w"], "pulse_s": design["pulse_s"]}
-                ),
+                "laminate": s.laminate.model_copy(update={"thickness_m": self.targets_m[target]}),
+                "excitation": s.excitation.model_copy(update=excitation),
                 "sampling": s.sampling.model_copy(
                     update={
                         "frame_rate_hz": fr,
@@ -150,8 +159,8 @@ class DesignObjective:
     def __call__(self, x: np.ndarray) -> Evaluation:
         design = self.design(np.asarray(x, dtype=np.float64))
         errors, peaks, found = [], [], []
-        for target in self.targets_m:
-            spec = self._spec_for(design, target)
+        for i, target in enumerate(self.targets_m):
+            spec = self._spec_for(design, i)
             thermogram = simulate_spec(spec)
             peaks.append(float(np.max(thermogram.frames) - spec.boundary.ambient_k))
             options = self.analysis.model_copy(update={"cold_frames": spec.sampling.cold_frames})
@@ -224,26 +233,8 @@ def choose_design(runs: Sequence[FERun], tolerance_m: float) -> tuple[FERun, boo
     return min(pool, key=lambda r: (r.info["max_thickness_error_m"], r.index)), False
 
 
-def design_excitation(
-    objective: DesignObjective,
-    bounds: np.ndarray,
-    budget: int,
-    seed: int = 0,
-    executor: Executor | None = None,
-    *,
-    options: ARSOptions = ARSOptions(),
-    on_batch: OnBatch | None = None,
-) -> DesignOutcome:
+def design_excitation(objective: DesignObjective, search: ARSCall) -> DesignOutcome:
     """Run the ARS on the design objective; Pareto set and the chosen design from its runs."""
-    result = ars_minimize(
-        objective,
-        bounds,
-        budget,
-        seed,
-        executor,
-        options=options,
-        tolerance=objective.limits.tolerance_m,
-        on_batch=on_batch,
-    )
+    result = search.minimize(objective, tolerance=objective.limits.tolerance_m)
     chosen, ok = choose_design(result.runs, objective.limits.tolerance_m)
     return DesignOutcome(result, pareto_front(result.runs), chosen, ok)

@@ -7,7 +7,8 @@ not on solver time) evaluated at the record's own frame times. The parameters:
 - ``diffusivity_m2s``: through-thickness diffusivity of the structural (non-coating) layers;
   their conductivity is set to alpha * rho c (rho c kept: flash methods measure alpha, and the
   stored heat is fixed by the absorbed energy's scale factor below);
-- ``absorbed_fraction``: scales the absorbed flux (needs a footprint-based excitation);
+- ``absorbed_fraction``: scales the absorbed flux (a footprint-based excitation, or a uniform
+  ``absorbed_flux_w_m2`` given as the incident irradiance with ``absorbed_fraction`` 1);
 - ``h_w_m2k``: convection on both faces.
 
 :func:`thermogram_misfit` is the misfit (one small function, shared with any other fitter).
@@ -18,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,7 +27,7 @@ from api_schemas.thermal import SimulationSpecModel
 from thermal.boundary import Boundary
 from thermal.errors import ThermalError
 from thermal.excitation import Excitation
-from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, ars_minimize
+from thermal.femu.ars import ARSCall, ARSResult
 from thermal.femu.evaluator import Evaluation
 from thermal.femu.wellposed import illposedness
 from thermal.laminate import Laminate
@@ -41,6 +41,7 @@ __all__ = [
     "MeasuredCurve",
     "fit_material",
     "measured_curve",
+    "structural_diffusivity",
     "thermogram_misfit",
     "with_diffusivity",
 ]
@@ -132,11 +133,16 @@ class MaterialObjective:
                 f"parameters: material names must be distinct names of {MATERIAL_PARAMETERS}; "
                 f"got {list(self.names)}"
             )
-        if "absorbed_fraction" in self.names and self.spec.excitation.absorbed_flux_w_m2:
-            raise MaterialError(
-                "parameters.absorbed_fraction needs a footprint-based excitation; "
-                "remove excitation.absorbed_flux_w_m2"
-            )
+        exc = self.spec.excitation
+        if "absorbed_fraction" in self.names and exc.absorbed_flux_w_m2:
+            # a uniform flux is what the surface absorbs; the fitted fraction scales it only
+            # when it is given as the incident irradiance (absorbed_fraction 1)
+            if exc.absorbed_fraction != 1.0:
+                raise MaterialError(
+                    "parameters.absorbed_fraction with excitation.absorbed_flux_w_m2 needs "
+                    "excitation.absorbed_fraction = 1 (the flux is then the incident "
+                    f"irradiance); got {exc.absorbed_fraction}"
+                )
         spec = self.spec.model_copy(update={"model": "quadrupole"})
         base = _Domain(
             Laminate.from_schema(spec.laminate),
@@ -147,7 +153,7 @@ class MaterialObjective:
 
     def values(self, x: np.ndarray) -> dict[str, float]:
         values = {
-            "diffusivity_m2s": _structural_diffusivity(self.base.laminate),
+            "diffusivity_m2s": structural_diffusivity(self.base.laminate),
             "absorbed_fraction": self.base.excitation.absorbed_fraction,
             "h_w_m2k": self.base.boundary.h_front_w_m2k,
         }
@@ -179,7 +185,8 @@ class MaterialObjective:
         return Evaluation(residual, info)
 
 
-def _structural_diffusivity(laminate: Laminate) -> float:
+def structural_diffusivity(laminate: Laminate) -> float:
+    """Through-thickness diffusivity of the non-coating layers (series k / mean rho c), m^2/s."""
     structural = [layer for layer in laminate.layers if not layer.coating]
     k = sum(layer.thickness_m for layer in structural) / sum(
         layer.thickness_m / layer.k_through_w_mk for layer in structural
@@ -190,21 +197,11 @@ def _structural_diffusivity(laminate: Laminate) -> float:
     return float(k / rho_c)
 
 
-def fit_material(
-    objective: MaterialObjective,
-    bounds: np.ndarray,
-    budget: int,
-    seed: int = 0,
-    executor: Executor | None = None,
-    *,
-    options: ARSOptions = ARSOptions(),
-    on_batch: OnBatch | None = None,
-) -> ARSResult:
+def fit_material(objective: MaterialObjective, search: ARSCall) -> ARSResult:
     """ARS on the misfit; the ill-posedness tolerance is 10 % above the best RMS misfit."""
-    result = ars_minimize(
-        objective, bounds, budget, seed, executor, options=options, on_batch=on_batch
-    )
+    result = search.minimize(objective)
     # Near-optimal = within 10 % of the best misfit (roughly the noise floor's own spread).
     tol = 0.1 * result.fun
-    checked = illposedness(result.runs, result.bounds, result.clusters, tol, options.cluster_tol)
+    cluster_tol = search.options.cluster_tol
+    checked = illposedness(result.runs, result.bounds, result.clusters, tol, cluster_tol)
     return dataclasses.replace(result, illposed=checked)

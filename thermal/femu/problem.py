@@ -21,7 +21,7 @@ from api_schemas.kinds.femu import (
 )
 from api_schemas.thermal import SimulationSpecModel
 from thermal.errors import ThermalError
-from thermal.femu.ars import ARSOptions, ARSResult, OnBatch, VoteCluster
+from thermal.femu.ars import ARSCall, ARSOptions, ARSResult, OnBatch, VoteCluster
 from thermal.femu.design import (
     PAPER_TIME_PER_VIEW_S,
     DesignLimits,
@@ -32,7 +32,7 @@ from thermal.femu.material import MaterialObjective, fit_material, measured_curv
 from thermal.femu.objective import CameraNoise
 from thermal.thermogram import Thermogram
 
-__all__ = ["convergence_png", "run_femu"]
+__all__ = ["convergence_png", "design_objective", "run_femu"]
 
 
 def _named(names: Sequence[str], x: np.ndarray) -> dict[str, float]:
@@ -83,9 +83,33 @@ def _common(spec: FemuSpecModel, names: Sequence[str], r: ARSResult, t0: float) 
     }
 
 
+def _as_tuple(value: float | list[float] | None) -> tuple[float, ...]:
+    if value is None:
+        return ()
+    return tuple(value) if isinstance(value, list) else (value,)
+
+
 def _simulation_part(spec: FemuSpecModel) -> SimulationSpecModel:
     return SimulationSpecModel.model_validate(
         spec.model_dump(include=set(SimulationSpecModel.model_fields))
+    )
+
+
+def design_objective(spec: FemuSpecModel) -> DesignObjective:
+    """The design objective l(theta) of a design-mode SPEC (parameters in SPEC order)."""
+    if spec.mode != "design":
+        raise ThermalError(f"mode: a design objective needs mode='design'; got {spec.mode!r}")
+    targets = spec.target_thickness_m
+    assert targets is not None  # the model validator requires it in design mode
+    return DesignObjective(
+        _simulation_part(spec),
+        tuple(spec.parameters),
+        _as_tuple(targets),
+        analysis=spec.analysis,
+        noise=CameraNoise(netd_k=spec.netd_k, pixels=spec.noise_pixels, seed=spec.seed),
+        limits=DesignLimits(spec.max_rise_k, spec.min_snr, spec.tolerance_m),
+        time_weight=spec.time_weight,
+        flux_per_watt_w_m2=_as_tuple(spec.absorbed_flux_per_watt_w_m2),
     )
 
 
@@ -110,35 +134,38 @@ def run_femu(
     """
     t0 = time.perf_counter()
     names = tuple(spec.parameters)
-    bounds = np.array([spec.parameters[n] for n in names], dtype=np.float64)
-    options = ARSOptions(multistart=spec.multistart)
-    sim = _simulation_part(spec)
+    search = ARSCall(
+        np.array([spec.parameters[n] for n in names], dtype=np.float64),
+        spec.budget,
+        spec.seed,
+        executor,
+        ARSOptions(multistart=spec.multistart),
+        on_batch,
+    )
     if spec.mode == "material":
         if measured is None:
             raise ThermalError("measured: material mode needs the measured thermogram")
-        objective = MaterialObjective(sim, names, measured_curve(measured))
-        r = fit_material(
-            objective, bounds, spec.budget, spec.seed, executor, options=options, on_batch=on_batch
-        )
-        best = min(r.runs, key=lambda run: (run.objective, run.index))
-        material = FemuMaterialModel(
-            rms_misfit_k=r.fun, laminate_diffusivity_m2s=best.info["laminate_diffusivity_m2s"]
-        )
-        return FemuResultModel(**_common(spec, names, r, t0), material=material)
-    targets = spec.target_thickness_m
-    assert targets is not None  # the model validator requires it in design mode
-    design_obj = DesignObjective(
-        sim,
-        names,
-        tuple(targets) if isinstance(targets, list) else (targets,),
-        analysis=spec.analysis,
-        noise=CameraNoise(netd_k=spec.netd_k, pixels=spec.noise_pixels, seed=spec.seed),
-        limits=DesignLimits(spec.max_rise_k, spec.min_snr, spec.tolerance_m),
-        time_weight=spec.time_weight,
+        return _material_result(spec, names, measured, search, t0)
+    return _design_result(spec, names, search, t0)
+
+
+def _material_result(
+    spec: FemuSpecModel, names: tuple[str, ...], measured: Thermogram, search: ARSCall, t0: float
+) -> FemuResultModel:
+    objective = MaterialObjective(_simulation_part(spec), names, measured_curve(measured))
+    r = fit_material(objective, search)
+    best = min(r.runs, key=lambda run: (run.objective, run.index))
+    material = FemuMaterialModel(
+        rms_misfit_k=r.fun, laminate_diffusivity_m2s=best.info["laminate_diffusivity_m2s"]
     )
-    out = design_excitation(
-        design_obj, bounds, spec.budget, spec.seed, executor, options=options, on_batch=on_batch
-    )
+    return FemuResultModel(**_common(spec, names, r, t0), material=material)
+
+
+def _design_result(
+    spec: FemuSpecModel, names: tuple[str, ...], search: ARSCall, t0: float
+) -> FemuResultModel:
+    design_obj = design_objective(spec)
+    out = design_excitation(design_obj, search)
     c = out.chosen
     design = FemuDesignModel(
         chosen=design_obj.design(c.x),
