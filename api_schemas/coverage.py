@@ -7,10 +7,10 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
+from api_schemas.camera import CameraModel
 from api_schemas.common import Frozen, Pose
 
 __all__ = [
-    "CameraModel",
     "CandidateOptionsModel",
     "CoverageOptionsModel",
     "CoverageResultModel",
@@ -20,23 +20,6 @@ __all__ = [
     "ViewpointModel",
     "VisibilityOptionsModel",
 ]
-
-
-class CameraModel(Frozen):
-    """Thermal camera: pinhole intrinsics, depth band and resolution requirement."""
-
-    width_px: int = Field(default=640, ge=1, description="Sensor width in pixels.")
-    height_px: int = Field(default=512, ge=1, description="Sensor height in pixels.")
-    pixel_pitch_m: float = Field(default=17e-6, gt=0, description="Pixel pitch in metres.")
-    focal_length_m: float = Field(default=12e-3, gt=0, description="Lens focal length in metres.")
-    min_standoff_m: float = Field(default=0.30, gt=0, description="Nearest usable depth (m).")
-    max_standoff_m: float = Field(default=0.80, gt=0, description="Farthest usable depth (m).")
-    ideal_standoff_m: float = Field(
-        default=0.50, gt=0, description="Standoff of the candidate views (m)."
-    )
-    max_pixel_footprint_m: float = Field(
-        default=1.5e-3, gt=0, description="Largest slant footprint of a pixel on the surface (m)."
-    )
 
 
 class EmissivityModelSpec(Frozen):

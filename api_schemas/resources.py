@@ -6,8 +6,8 @@ from typing import Literal
 
 from pydantic import Field
 
+from api_schemas.camera import CameraModel
 from api_schemas.common import Frozen
-from api_schemas.coverage import CameraModel
 from api_schemas.robot import CellSpecModel, PartRegistrationModel, ToolConfigModel
 
 __all__ = [

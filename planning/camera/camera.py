@@ -7,75 +7,30 @@ pixels) every method runs the plain pinhole formulas, bit for bit as before dist
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
+from functools import cache
 
 import numpy as np
 
+from api_schemas.camera import CameraModel
 from planning.camera.distortion import distort, undistort
-from planning.errors import CoverageError
 
 __all__ = ["Camera"]
 
 
-@dataclass(frozen=True)
-class Camera:
-    """An uncooled microbolometer camera with a fixed lens (optical frame: z forward, x right, y down).
+class Camera(CameraModel):
+    """The camera model plus its behaviour: projection, pixel rays, frustum, footprint.
 
-    Defaults are the paper's camera: 640 x 512 px, 17 um pitch, 12 mm lens.
+    The fields, their defaults and their validation are ``api_schemas.camera.CameraModel``'s
+    (the paper's 640 x 512 px, 17 um, 12 mm camera, ideal pinhole); a ``Camera`` is a
+    ``CameraModel``, so it goes into any request or result as it is.
     """
 
-    width_px: int = 640  # paper's sensor
-    height_px: int = 512  # paper's sensor
-    pixel_pitch_m: float = 17e-6  # usual pitch of 640x512 microbolometers
-    focal_length_m: float = 12e-3  # paper's lens
-    # Depth band: below ~0.3 m the lamp and tool crowd the part and the 12 mm lens is out of
-    # focus; beyond ~0.8 m the pixel footprint exceeds ~1.1 mm and the lamp irradiance has fallen
-    # to a third of its value at the ideal standoff.
-    min_standoff_m: float = 0.30
-    max_standoff_m: float = 0.80
-    # Ideal standoff: the 0.44 x 0.36 m field of view at 0.5 m spans a whole frame tube section,
-    # with a 0.71 mm pixel footprint.
-    ideal_standoff_m: float = 0.50
-    # Largest admissible footprint of one pixel on the surface (slant-corrected): 1.5 mm keeps
-    # a ~3 x 3 px averaging kernel below the 5 mm mesh element and typical defect sizes.
-    max_pixel_footprint_m: float = 1.5e-3
-    # Calibrated lens (``planning.calibration``); the defaults are an ideal pinhole.
-    # OpenCV order (k1, k2, p1, p2, k3), dimensionless, on normalised coordinates.
-    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
-    # Principal point (u, v) in pixels; None = the sensor centre (w/2, h/2).
-    principal_point_px: tuple[float, float] | None = None
-    # fy / fx: 1 for square pixels; a calibration reports it separately.
-    aspect_ratio: float = 1.0
-
-    def __post_init__(self) -> None:
-        for name in ("width_px", "height_px"):
-            if int(getattr(self, name)) <= 0:
-                raise CoverageError(f"Camera.{name} must be a positive pixel count")
-        for name in ("pixel_pitch_m", "focal_length_m", "max_pixel_footprint_m"):
-            if not float(getattr(self, name)) > 0.0:
-                raise CoverageError(f"Camera.{name} must be > 0, got {getattr(self, name)!r}")
-        if not 0.0 < self.min_standoff_m <= self.ideal_standoff_m <= self.max_standoff_m:
-            raise CoverageError(
-                "Camera standoffs must satisfy 0 < min_standoff_m <= ideal_standoff_m <= "
-                f"max_standoff_m, got {self.min_standoff_m}, {self.ideal_standoff_m}, "
-                f"{self.max_standoff_m}"
-            )
-        d = tuple(float(c) for c in self.distortion)
-        if len(d) != 5 or not all(np.isfinite(d)):
-            raise CoverageError(
-                f"Camera.distortion must be 5 finite numbers (k1, k2, p1, p2, k3), got {d!r}"
-            )
-        object.__setattr__(self, "distortion", d)
-        if not (np.isfinite(self.aspect_ratio) and self.aspect_ratio > 0.0):
-            raise CoverageError(f"Camera.aspect_ratio must be > 0, got {self.aspect_ratio!r}")
-        if self.principal_point_px is not None:
-            pp = tuple(float(c) for c in self.principal_point_px)
-            if len(pp) != 2 or not all(np.isfinite(pp)):
-                raise CoverageError(
-                    f"Camera.principal_point_px must be (u, v) in pixels, got {pp!r}"
-                )
-            object.__setattr__(self, "principal_point_px", pp)
+    @classmethod
+    def from_schema(cls, model: CameraModel) -> Camera:
+        """The camera of an API ``CameraModel`` (already a ``Camera``: returned as is)."""
+        if isinstance(model, Camera):
+            return model
+        return cls.model_validate(model, from_attributes=True)
 
     @classmethod
     def from_intrinsics(
@@ -148,23 +103,7 @@ class Camera:
         if self.is_ideal:
             f = self.focal_px
             return self.width_px / (2.0 * f), self.height_px / (2.0 * f)
-        return self._bounding_tan_half_fov
-
-    @cached_property
-    def _bounding_tan_half_fov(self) -> tuple[float, float]:
-        n = 64
-        w, h = float(self.width_px), float(self.height_px)
-        s = np.linspace(0.0, 1.0, n)
-        border = np.concatenate(
-            [
-                np.column_stack([s * w, np.zeros(n)]),
-                np.column_stack([s * w, np.full(n, h)]),
-                np.column_stack([np.zeros(n), s * h]),
-                np.column_stack([np.full(n, w), s * h]),
-            ]
-        )
-        rays = self.pixel_rays(border)
-        return float(np.abs(rays[:, 0]).max()), float(np.abs(rays[:, 1]).max())
+        return _bounding_tan_half_fov(self)
 
     def field_of_view_m(self, depth_m: float) -> tuple[float, float]:
         """Width and height (m) of the field of view on a plane at ``depth_m``."""
@@ -248,3 +187,22 @@ class Camera:
         """
         c = np.maximum(np.asarray(cos_incidence, dtype=np.float64), 1e-12)
         return np.asarray(range_m, dtype=np.float64) * self.pixel_pitch_m / self.focal_length_m / c
+
+
+@cache
+def _bounding_tan_half_fov(camera: Camera) -> tuple[float, float]:
+    """Largest |x/z|, |y/z| over 64 samples per side of the undistorted sensor border
+    (cached per camera: frozen, hashable)."""
+    n = 64
+    w, h = float(camera.width_px), float(camera.height_px)
+    s = np.linspace(0.0, 1.0, n)
+    border = np.concatenate(
+        [
+            np.column_stack([s * w, np.zeros(n)]),
+            np.column_stack([s * w, np.full(n, h)]),
+            np.column_stack([np.zeros(n), s * h]),
+            np.column_stack([np.full(n, w), s * h]),
+        ]
+    )
+    rays = camera.pixel_rays(border)
+    return float(np.abs(rays[:, 0]).max()), float(np.abs(rays[:, 1]).max())

@@ -39,7 +39,7 @@ import numpy as np
 import trimesh
 
 from api_schemas.coverage import CoverageOptionsModel
-from planning.camera import Camera, camera_from_schema
+from planning.camera import Camera
 from planning.cell import Cell
 from planning.coverage.plan import cell_occluders
 from planning.coverage.refine import top_two
@@ -275,7 +275,7 @@ def coverage_keeper(
         Callable ``(viewpoint index, pose (4, 4) world_from_camera) -> bool``.
     """
     options = options or CoverageOptionsModel()
-    camera = camera or camera_from_schema(options.camera)
+    camera = camera or Camera.from_schema(options.camera)
     emissivity = emissivity or emissivity_from_schema(options.emissivity)
     mesh = cell.world_mesh_of_part()
     scene = OcclusionScene(mesh, cell_occluders(cell) if options.cell_occluders else ())

@@ -11,7 +11,7 @@ import scipy.sparse as sp
 import trimesh
 
 from api_schemas.coverage import CoverageOptionsModel
-from planning.camera import Camera, camera_from_schema
+from planning.camera import Camera
 from planning.cell import Cell
 from planning.coverage.greedy import GreedyResult, emission_greedy, emission_map
 from planning.coverage.improve import (
@@ -245,7 +245,7 @@ def plan_coverage(
     solvers : set-cover strategies (default ``planning.setcover``).
     """
     options = options or CoverageOptionsModel()
-    camera = camera or camera_from_schema(options.camera)
+    camera = camera or Camera.from_schema(options.camera)
     emissivity = emissivity or emissivity_from_schema(options.emissivity)
     solvers = solvers or CoverSolvers.default()
     report = progress or (lambda stage, frac, msg: None)

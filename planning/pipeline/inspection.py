@@ -12,7 +12,7 @@ import numpy as np
 from api_schemas.coverage import CoverageOptionsModel
 from api_schemas.inspection import InspectionOptionsModel, InspectionPlanModel, RefinementModel
 from api_schemas.motion import MotionOptionsModel
-from planning.camera import Camera, camera_from_schema
+from planning.camera import Camera
 from planning.cell import Cell, build_cell
 from planning.coverage import CoverageKeeper, CoverageResult, coverage_keeper, plan_coverage
 from planning.motion import MotionPlan, Sequencer, plan_motion
@@ -118,7 +118,7 @@ def plan_inspection(
     """
     options = options or InspectionOptionsModel()
     coverage_options, motion_options = options.coverage, options.motion
-    camera = camera or camera_from_schema(coverage_options.camera)
+    camera = camera or Camera.from_schema(coverage_options.camera)
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     if cell is None:

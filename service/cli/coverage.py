@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from api_schemas.coverage import CoverageOptionsModel
 from api_schemas.robot import CellSpecModel
-from planning.camera import camera_from_schema
+from planning.camera import Camera
 from planning.cell import CellSpec, build_cell
 from planning.coverage import plan_coverage
 from planning.errors import PlanningError
@@ -116,7 +116,7 @@ def register(app: typer.Typer) -> None:
         model = read_model(CoverageOptionsModel, options, "--options")
         layout = read_model(CellSpecModel, cell, "--cell")
         the_part = load_part_arg(part, units)
-        cam = camera_from_schema(model.camera)
+        cam = Camera.from_schema(model.camera)
         try:
             the_cell = build_cell(load_robot("kr16_2"), the_part, spec=CellSpec.from_schema(layout))
             if placement:

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 from functools import cache
 
-from api_schemas.coverage import CameraModel, CoverageOptionsModel, CoverageResultModel
+from api_schemas.camera import CameraModel
+from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
 from api_schemas.inspection import InspectionPlanModel
 from api_schemas.kinds.coverage import CoverageJobRequest
 from api_schemas.motion import MotionPlanModel
 from api_schemas.parts import DemoPartRef, PartRef
 from api_schemas.resources import CellCreate
-from planning.camera import Camera, camera_from_schema
+from planning.camera import Camera
 from planning.cell import Cell, CellSpec, build_cell
 from planning.coverage import CoverageResult
 from planning.motion import MotionPlan
@@ -93,7 +94,7 @@ def options_camera(cell_id: str | None, options: CoverageOptionsModel, ctx: JobC
         stored = _stored_cell(cell_id, ctx).camera
         if stored is not None:
             model = stored
-    return camera_from_schema(model)
+    return Camera.from_schema(model)
 
 
 def _source_job(field: str, job_id: str, kinds: tuple[str, ...], ctx: JobContext) -> JobRecord:

@@ -6,11 +6,11 @@ import cv2
 import numpy as np
 import pytest
 import trimesh
+from pydantic import ValidationError
 
 from api_schemas.coverage import VisibilityOptionsModel
 from planning.camera import Camera, look_at
 from planning.camera.distortion import distort, undistort
-from planning.errors import CoverageError
 from planning.visibility import compute_visibility
 from thermal.mapping import CameraView, map_to_mesh
 
@@ -70,9 +70,11 @@ def test_in_view_follows_the_distorted_sensor_border() -> None:
 
 
 def test_bad_distortion_is_refused() -> None:
-    with pytest.raises(CoverageError, match="distortion"):
+    with pytest.raises(ValidationError, match="distortion"):
         Camera(distortion=(0.1, 0.0, 0.0))  # type: ignore[arg-type]
-    with pytest.raises(CoverageError, match="aspect_ratio"):
+    with pytest.raises(ValidationError, match="distortion"):
+        Camera(distortion=(float("nan"), 0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(ValidationError, match="aspect_ratio"):
         Camera(aspect_ratio=0.0)
 
 

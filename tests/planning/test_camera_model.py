@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from planning.camera import Camera, Lamp, look_at, roll_about_axis
-from planning.errors import CoverageError
 
 
 def test_default_intrinsics_and_field_of_view() -> None:
@@ -49,7 +49,7 @@ def test_pixel_footprint_slant_correction() -> None:
 
 
 def test_bad_standoffs_are_rejected() -> None:
-    with pytest.raises(CoverageError, match="standoff"):
+    with pytest.raises(ValidationError, match="standoff"):
         Camera(min_standoff_m=0.6, ideal_standoff_m=0.5)
 
 
@@ -86,3 +86,18 @@ def test_lamp_irradiance_inverse_square_and_footprint() -> None:
     along = lamp.relative_irradiance(np.array([[0.1, 0, 0.5]]), facing[:1])
     assert across[0] < along[0]
     assert lamp.peak_irradiance_w_m2 > 0
+
+
+def test_camera_is_the_api_model() -> None:
+    """One definition: the API's camera becomes a Camera with the same fields, and a Camera
+    goes into a request as it is (its JSON is the model's)."""
+    from api_schemas.camera import CameraModel
+    from api_schemas.coverage import CoverageOptionsModel
+
+    model = CameraModel(focal_length_m=0.025, distortion=(-0.1, 0.01, 0.0, 0.0, 0.0))
+    cam = Camera.from_schema(model)
+    assert isinstance(cam, CameraModel) and cam.model_dump() == model.model_dump()
+    assert cam.focal_px == pytest.approx(0.025 / 17e-6)
+    opts = CoverageOptionsModel(camera=cam)
+    assert CoverageOptionsModel.model_validate_json(opts.model_dump_json()).camera == model
+    assert Camera.from_schema(cam) is cam
