@@ -128,7 +128,13 @@ class VisibilityOptionsModel(Frozen):
 class CoverageOptionsModel(Frozen):
     """Everything ``plan_coverage`` can be told; each default with its reason."""
 
-    camera: CameraModel = Field(default_factory=CameraModel, description="Camera model.")
+    # null, not a default camera: a request stored and re-read must still tell "not set" (use
+    # the cell's camera) from "set to the paper's camera".
+    camera: CameraModel | None = Field(
+        default=None,
+        description="The thermal camera (a calibration job's `result.camera` for a calibrated "
+        "lens); null = the stored cell's `camera`, else the paper's 640x512 px, 12 mm pinhole.",
+    )
     # The paper's fit of the paint (see planning.emissivity.cosine for the reading).
     emissivity: EmissivityModelSpec = Field(
         default_factory=EmissivityModelSpec, description="Directional emissivity model."

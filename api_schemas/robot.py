@@ -52,6 +52,7 @@ class ToolCalibrationModel(Frozen):
     intrinsics_rms_px: float | None = Field(
         default=None, ge=0, description="Reprojection RMS of the camera's intrinsics, px."
     )
+    job_id: str | None = Field(default=None, description="The calibration job, if any.")
 
 
 class PartRegistrationModel(Frozen):

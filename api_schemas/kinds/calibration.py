@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
+from api_schemas.camera import CameraModel
 from api_schemas.common import Frozen
 from api_schemas.kinds._base import JobRequestBase
 from api_schemas.robot import ToolConfigModel
@@ -197,6 +198,11 @@ class CalibrationResultModel(Frozen):
     kind: Literal["calibration"] = "calibration"
     intrinsics: CameraIntrinsicsModel | None = None
     hand_eye: HandEyeResultModel | None = None
+    camera: CameraModel | None = Field(
+        default=None,
+        description="The calibrated camera (focal length, principal point, aspect, lens "
+        "distortion), ready for a cell's `camera` or a request's `options.camera`.",
+    )
     tool: ToolConfigModel | None = Field(
         default=None,
         description="The tool with the calibrated camera mount (flange_from_tcp), ready for "

@@ -26,8 +26,11 @@ class Camera(CameraModel):
     """
 
     @classmethod
-    def from_schema(cls, model: CameraModel) -> Camera:
-        """The camera of an API ``CameraModel`` (already a ``Camera``: returned as is)."""
+    def from_schema(cls, model: CameraModel | None) -> Camera:
+        """The camera of an API ``CameraModel`` (already a ``Camera``: returned as is; None:
+        the default camera, the paper's)."""
+        if model is None:
+            return cls()
         if isinstance(model, Camera):
             return model
         return cls.model_validate(model, from_attributes=True)

@@ -89,11 +89,9 @@ def load_part_and_cell(ref: PartRef, cell_id: str | None, ctx: JobContext) -> tu
 
 def options_camera(cell_id: str | None, options: CoverageOptionsModel, ctx: JobContext) -> Camera:
     """The options' camera if they set one, else the stored cell's, else the default."""
-    model: CameraModel = options.camera
-    if "camera" not in options.model_fields_set and cell_id is not None:
-        stored = _stored_cell(cell_id, ctx).camera
-        if stored is not None:
-            model = stored
+    model: CameraModel | None = options.camera
+    if model is None and cell_id is not None:
+        model = _stored_cell(cell_id, ctx).camera
     return Camera.from_schema(model)
 
 
@@ -112,13 +110,22 @@ def _source_part(rec: JobRecord) -> tuple[PartRef, str | None]:
     return req.part, req.cell_id
 
 
+def _source_camera(rec: JobRecord, cell_id: str | None, ctx: JobContext) -> Camera:
+    """The camera a coverage or inspection job planned with (its options', else its cell's)."""
+    options = rec.request.get("options") or {}
+    if rec.kind == "inspection":
+        options = options.get("coverage") or {}
+    return options_camera(cell_id, CoverageOptionsModel.model_validate(options), ctx)
+
+
 class SourcePlan:
-    """An earlier job's plan with the part and cell it was made for."""
+    """An earlier job's plan with the part, cell and camera it was made for."""
 
     def __init__(self, rec: JobRecord, ctx: JobContext) -> None:
         self.record = rec
         self.part_ref, self.cell_id = _source_part(rec)
         self.part, self.cell = load_part_and_cell(self.part_ref, self.cell_id, ctx)
+        self.camera = _source_camera(rec, self.cell_id, ctx)
 
 
 def load_coverage_job(job_id: str, ctx: JobContext) -> tuple[CoverageResult, SourcePlan]:

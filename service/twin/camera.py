@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import trimesh
@@ -24,7 +25,7 @@ from thermal.laminate import Laminate, paper_cfrp
 from thermal.quadrupole import step_response
 from thermal.thermogram import Thermogram
 
-__all__ = ["DigitalTwin", "Fe3dPatch", "TwinCapture"]
+__all__ = ["DigitalTwin", "Fe3dPatch", "TwinCapture", "binned_pixel_rays"]
 
 # Walls are grouped by thermal thickness to this resolution (one Laplace inversion per group).
 _THICKNESS_STEP_M = 1e-6
@@ -52,7 +53,10 @@ class TwinCapture:
     part face under each pixel (-1: background or an occluder); emissivity (h, w) float64 of
     that face towards the camera (0 off the part); intrinsics (3, 3) of the binned image;
     world_from_camera (4, 4); absorbed_flux_w_m2 (h, w) peak absorbed flux of the face;
-    fe3d_faces the part faces whose record came from the 3-D model in this capture.
+    fe3d_faces the part faces whose record came from the 3-D model in this capture;
+    pixel_rays maps binned pixels (u = column, v = row, the mapping's convention) to the
+    optical-frame rays the twin cast for them (lens distortion included): give it to
+    ``thermal.mapping.CameraView`` so the record maps back onto the faces it was made from.
     """
 
     thermogram: Thermogram
@@ -62,6 +66,14 @@ class TwinCapture:
     world_from_camera: np.ndarray
     absorbed_flux_w_m2: np.ndarray
     fe3d_faces: np.ndarray
+    pixel_rays: Callable[[np.ndarray], np.ndarray]
+
+
+def binned_pixel_rays(camera: Camera, binning: int, uv: np.ndarray) -> np.ndarray:
+    """(n, 3) optical-frame rays (z = 1) of binned pixels ``uv`` (n, 2): pixel (u, v) is the
+    bin whose centre sits at ``((u + 0.5) b, (v + 0.5) b)`` on the sensor (which spans
+    0..w, 0..h), through the camera's lens distortion."""
+    return camera.pixel_rays((np.asarray(uv, dtype=np.float64) + 0.5) * binning)
 
 
 def _lamp_in_camera(cell: Cell) -> np.ndarray:
@@ -171,6 +183,12 @@ class DigitalTwin:
         return K
 
     @property
+    def pixel_rays(self) -> Callable[[np.ndarray], np.ndarray]:
+        """Binned pixel (n, 2) -> optical-frame ray (n, 3), see ``binned_pixel_rays``
+        (picklable: it holds the camera, not the twin)."""
+        return partial(binned_pixel_rays, self.camera, self.options.pixel_binning)
+
+    @property
     def shape(self) -> tuple[int, int]:
         b = self.options.pixel_binning
         return self.camera.height_px // b, self.camera.width_px // b
@@ -179,8 +197,11 @@ class DigitalTwin:
         """Per pixel: face id (-1 off the part), emissivity, relative lamp irradiance."""
         h, w = self.shape
         v, u = np.mgrid[0:h, 0:w]
-        pix = np.stack([u.ravel() + 0.5, v.ravel() + 0.5, np.ones(h * w)], axis=1)
-        rays = pix @ np.linalg.inv(self.intrinsics).T
+        if self.camera.is_ideal:  # the pinhole inverse, as the twin's records always were
+            pix = np.stack([u.ravel() + 0.5, v.ravel() + 0.5, np.ones(h * w)], axis=1)
+            rays = pix @ np.linalg.inv(self.intrinsics).T
+        else:  # a calibrated lens: the rays of the distorted pixels
+            rays = self.pixel_rays(np.column_stack([u.ravel(), v.ravel()]))
         dirs = rays @ pose[:3, :3].T
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
         origins = np.broadcast_to(pose[:3, 3], dirs.shape)
@@ -253,7 +274,9 @@ class DigitalTwin:
             cold_frames=opts.sampling.cold_frames,
             metadata={"source": "digital twin (quadrupole per face)", "viewpoint": index},
         )
-        return TwinCapture(thermogram, faces, eps, self.intrinsics, pose, flux, fe3d_faces)
+        return TwinCapture(
+            thermogram, faces, eps, self.intrinsics, pose, flux, fe3d_faces, self.pixel_rays
+        )
 
     def _fe3d_rise(
         self,

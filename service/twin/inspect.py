@@ -104,9 +104,10 @@ def inspect_virtually(
         t = time.perf_counter()
         values, defects = _analysed(cap.thermogram, options)
         secs["analysis"] += time.perf_counter() - t
-        views.append(CameraView(cap.intrinsics, cap.world_from_camera, values, cap.emissivity))
+        pose, rays = cap.world_from_camera, cap.pixel_rays  # the rays the twin cast (lens)
+        views.append(CameraView(cap.intrinsics, pose, values, cap.emissivity, rays))
         defect_views.append(
-            CameraView(cap.intrinsics, cap.world_from_camera, defects.astype(float), cap.emissivity)
+            CameraView(cap.intrinsics, pose, defects.astype(float), cap.emissivity, rays)
         )
     t = time.perf_counter()
     mapped = map_to_mesh(twin.mesh, views)

@@ -236,6 +236,9 @@ def test_the_cell_camera_applies_unless_the_options_set_one(
     explicit = CoverageOptionsModel(camera={"focal_length_m": 0.012})
     assert options_camera(cell["id"], explicit, ctx).focal_length_m == 0.012
     assert options_camera(None, CoverageOptionsModel(), ctx).focal_length_m == 12e-3
+    # as a worker reads it: the request stored as JSON (every field written) and parsed back
+    stored = CoverageOptionsModel.model_validate(CoverageOptionsModel().model_dump(mode="json"))
+    assert options_camera(cell["id"], stored, ctx).focal_length_m == 0.025
 
 
 def test_simulation_then_analysis_recovers_the_simulated_thickness(

@@ -3,9 +3,11 @@ the emissivity law, the sensor noise."""
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 import trimesh
+from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from api_schemas.thermal import BoundaryModel, ExcitationModel, SamplingModel
 from api_schemas.twin import TwinOptionsModel
@@ -16,6 +18,7 @@ from planning.parts import plate
 from planning.robot import load_robot
 from service.twin import DigitalTwin
 from thermal.laminate import paper_cfrp
+from thermal.mapping import cast_pixels
 
 
 @pytest.fixture(scope="module")
@@ -144,3 +147,56 @@ def test_a_fe3d_patch_agrees_with_the_1d_faces_where_1d_holds(scene) -> None:
     assert np.max(np.abs(a - b)) < 0.03 * np.max(b)
     # and outside the patch nothing changed
     np.testing.assert_array_equal(cap.thermogram.frames[:, ~px], plain.thermogram.frames[:, ~px])
+
+
+# strong barrel of a wide uncooled lens, off-centre principal point, non-square pixels
+_LENS = {
+    "distortion": (-0.32, 0.12, 0.0015, -0.0008, -0.02),
+    "principal_point_px": (322.0, 250.0),
+    "aspect_ratio": 1.002,
+}
+
+
+def _top_down(cell: object, standoff_m: float) -> np.ndarray:
+    mesh = cell.world_mesh_of_part()  # type: ignore[attr-defined]
+    c = mesh.bounds.mean(axis=0)
+    target = np.array([c[0], c[1], mesh.bounds[1, 2]])
+    eye = target + np.array([0.0, 0.0, standoff_m])
+    return look_at(eye[None], target[None])[0]
+
+
+def test_a_distorted_twin_sees_each_face_where_opencv_projects_it(scene) -> None:
+    """Oracle: ``cv2.projectPoints`` of each face centre. At the image edge the lens moves a
+    face by ~25 px; the twin's face must sit where OpenCV says, not where the pinhole would."""
+    part, cell, _ = scene
+    pose, b = _top_down(cell, 0.32), 4
+    cam = Camera(**_LENS)
+    opts = TwinOptionsModel(
+        pixel_binning=b, sampling=SamplingModel(frame_rate_hz=5.0, duration_s=1.0, cold_frames=1)
+    )
+    cap = DigitalTwin(part, cell, cam, opts).capture(pose)
+    mesh = cell.world_mesh_of_part()
+    f = cap.face_ids.ravel()
+    i, j = np.divmod(np.arange(f.size), cap.face_ids.shape[1])
+    on, n = f >= 0, len(mesh.faces)
+    count = np.bincount(f[on], minlength=n)
+    seen = np.flatnonzero(count >= 3)
+    # mean full-resolution pixel of each face, in OpenCV's convention (pixel centres at integers)
+    u = np.bincount(f[on], (j[on] + 0.5) * b - 0.5, n)[seen] / count[seen]
+    v = np.bincount(f[on], (i[on] + 0.5) * b - 0.5, n)[seen] / count[seen]
+    centres = (mesh.triangles_center[seen] - pose[:3, 3]) @ pose[:3, :3]
+    K = cam.intrinsics.copy()
+    K[:2, 2] -= 0.5
+    lens, _ = cv2.projectPoints(centres, np.zeros(3), np.zeros(3), K, np.array(cam.distortion))
+    pinhole, _ = cv2.projectPoints(centres, np.zeros(3), np.zeros(3), K, np.zeros(5))
+    err = np.linalg.norm(np.column_stack([u, v]) - lens.reshape(-1, 2), axis=1)
+    shift = np.linalg.norm(lens.reshape(-1, 2) - pinhole.reshape(-1, 2), axis=1)
+    assert len(seen) > 1000 and shift.max() > 20.0
+    assert np.median(err) < 1.5  # a face spans ~2 binned pixels: quantisation only
+    edge = shift > 0.8 * shift.max()
+    assert edge.sum() >= 10 and np.all(err[edge] < 0.2 * shift[edge])
+    # the capture's own rays map every pixel back onto the face it was recorded from
+    faces, _ = cast_pixels(
+        RayMeshIntersector(mesh), cap.intrinsics, pose, cap.face_ids.shape, cap.pixel_rays
+    )
+    assert (faces == f).mean() > 0.999

@@ -11,7 +11,7 @@ import numpy as np
 
 from api_schemas.kinds.calibration import CalibrationJobRequest, CalibrationResultModel
 from api_schemas.robot import ToolCalibrationModel, ToolConfigModel
-from planning.calibration import calibrate_from_points, calibrate_hand_eye
+from planning.calibration import calibrate_from_points, calibrate_hand_eye, camera_from_intrinsics
 from planning.calibration.hand_eye import pairs_from_model
 from planning.robot import ThermographyTool
 from service.errors import JobInputError
@@ -61,12 +61,16 @@ def run(request: CalibrationJobRequest, ctx: JobContext) -> CalibrationResultMod
             rotation_rms_rad=hand_eye.rotation_rms_rad,
             translation_rms_m=hand_eye.translation_rms_m,
             intrinsics_rms_px=None if intrinsics is None else intrinsics.rms_px,
+            job_id=ctx.job_id,
         )
         tool = base.with_calibrated_camera(
             np.array(hand_eye.flange_from_camera), calibration
         ).to_schema()
     ctx.progress("done", 1.0, "calibrated")
-    return CalibrationResultModel(intrinsics=intrinsics, hand_eye=hand_eye, tool=tool)
+    camera = None if intrinsics is None else camera_from_intrinsics(intrinsics)
+    return CalibrationResultModel(
+        intrinsics=intrinsics, hand_eye=hand_eye, camera=camera, tool=tool
+    )
 
 
 KIND = JobKind(

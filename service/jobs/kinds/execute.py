@@ -27,7 +27,6 @@ from api_schemas.kinds.execute import ExecuteEventModel, ExecuteJobRequest, Exec
 from api_schemas.motion import MotionPlanModel
 from api_schemas.thermal import ExcitationModel, SamplingModel
 from api_schemas.twin import TwinOptionsModel
-from planning.camera import Camera
 from planning.robot import Robot, load_robot
 from service.errors import JobCancelled, JobInputError, RobotAdapterError
 from service.jobs.context import JobContext
@@ -163,7 +162,7 @@ def run(request: ExecuteJobRequest, ctx: JobContext) -> ExecuteResultModel:
         return run_execute(request, ctx)
     plan = load_motion_plan(request.motion_job_id, ctx)
     source = load_plan_source(request.motion_job_id, ctx)
-    twin = DigitalTwin(source.part, source.cell, Camera(), _twin_options(plan))
+    twin = DigitalTwin(source.part, source.cell, source.camera, _twin_options(plan))
     robot = source.cell.robot
     ids: list[str] = []
     viewpoints: list[int] = []
