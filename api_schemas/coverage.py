@@ -9,6 +9,7 @@ from pydantic import Field, model_validator
 
 from api_schemas.camera import CameraModel
 from api_schemas.common import Frozen, Pose
+from api_schemas.provenance import ProvenanceModel
 
 __all__ = [
     "CandidateOptionsModel",
@@ -282,6 +283,11 @@ class CoverageResultModel(Frozen):
         default=None, description="Per face, index of the view giving it (-1 unseen)."
     )
     stats: CoverageStatsModel = Field(description="Counters and timings.")
+    provenance: ProvenanceModel | None = Field(
+        default=None,
+        description="The calibration and registration of the job's cell, with their residuals "
+        "(null: the default cell, nothing calibrated).",
+    )
 
 
 def _cheap_coverage() -> CoverageOptionsModel:

@@ -9,6 +9,7 @@ from pydantic import Field
 from api_schemas.common import Frozen
 from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
 from api_schemas.motion import MotionOptionsModel, MotionPlanModel
+from api_schemas.provenance import ProvenanceModel
 
 __all__ = ["InspectionOptionsModel", "InspectionPlanModel", "RefinementModel"]
 
@@ -60,4 +61,9 @@ class InspectionPlanModel(Frozen):
     seconds: dict[str, float] = Field(description="Wall time of each planning stage, s.")
     refinement: RefinementModel | None = Field(
         default=None, description="Local path optimisation report; null when it did not run."
+    )
+    provenance: ProvenanceModel | None = Field(
+        default=None,
+        description="The calibration and registration of the job's cell, with their residuals "
+        "(null: the default cell, nothing calibrated).",
     )

@@ -13,6 +13,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from api_schemas.common import Frozen, Pose
+from api_schemas.provenance import ProvenanceModel
 
 __all__ = [
     "DwellModel",
@@ -261,3 +262,8 @@ class MotionPlanModel(Frozen):
     )
     stats: dict[str, float] = Field(description="Wall times of the sub-stages, s, and counters.")
     options: MotionOptionsModel = Field(description="Options used.")
+    provenance: ProvenanceModel | None = Field(
+        default=None,
+        description="The calibration and registration of the job's cell, with their residuals "
+        "(null: the default cell, nothing calibrated).",
+    )

@@ -12,6 +12,7 @@ from pydantic import Field
 
 from api_schemas.common import Frozen
 from api_schemas.kinds._base import JOB_ID_PATTERN, JobRequestBase
+from api_schemas.provenance import ProvenanceModel
 
 __all__ = [
     "REQUEST",
@@ -178,6 +179,11 @@ class ExecuteResultModel(Frozen):
     )
     viewpoints_reached: list[int] = Field(description="Viewpoint indices reached, in order.")
     events: list[ExecuteEventModel]
+    provenance: ProvenanceModel | None = Field(
+        default=None,
+        description="The calibration and registration of the job's cell, with their residuals "
+        "(null: the default cell, nothing calibrated).",
+    )
 
 
 REQUEST, RESULT = ExecuteJobRequest, ExecuteResultModel

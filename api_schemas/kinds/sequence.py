@@ -8,6 +8,7 @@ from pydantic import Field
 
 from api_schemas.common import Frozen
 from api_schemas.kinds._base import JobRequestBase, job_ref
+from api_schemas.provenance import ProvenanceModel
 
 __all__ = ["REQUEST", "RESULT", "SequenceJobRequest", "SequenceOptionsModel", "SequenceResultModel"]
 
@@ -39,6 +40,11 @@ class SequenceResultModel(Frozen):
     cost_s: float = Field(description="Estimated joint travel time home -> ... -> home, s.")
     leg_times_s: list[float] = Field(description="Travel time of each leg, s.")
     method: str = Field(description="Solver that produced the order.")
+    provenance: ProvenanceModel | None = Field(
+        default=None,
+        description="The calibration and registration of the job's cell, with their residuals "
+        "(null: the default cell, nothing calibrated).",
+    )
 
 
 REQUEST, RESULT = SequenceJobRequest, SequenceResultModel

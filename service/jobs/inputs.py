@@ -37,6 +37,7 @@ __all__ = [
     "load_thermogram",
     "options_camera",
     "robot",
+    "stored_cell",
 ]
 
 
@@ -58,7 +59,8 @@ def load_job_part(ref: PartRef, ctx: JobContext) -> Part:
     return load_part(path, body["units"], file_type=body["file_type"], name=body["name"])
 
 
-def _stored_cell(cell_id: str, ctx: JobContext) -> CellCreate:
+def stored_cell(cell_id: str, ctx: JobContext) -> CellCreate:
+    """The stored cell resource ``cell_id`` (its layout, camera, tool and part registration)."""
     rec = ctx.store.get_resource("cell", cell_id)
     if rec is None:
         raise JobInputError(f"cell_id: no cell {cell_id} is stored")
@@ -71,7 +73,7 @@ def load_cell(cell_id: str | None, part: Part, ctx: JobContext) -> Cell:
     """The cell holding ``part``: the stored cell's layout, or the default cell."""
     if cell_id is None:
         return build_cell(robot(), part)
-    cell = _stored_cell(cell_id, ctx)
+    cell = stored_cell(cell_id, ctx)
     # a calibrated tool (the calibration job's result) replaces the tool as designed
     rob = (
         robot(cell.robot)
@@ -91,7 +93,7 @@ def options_camera(cell_id: str | None, options: CoverageOptionsModel, ctx: JobC
     """The options' camera if they set one, else the stored cell's, else the default."""
     model: CameraModel | None = options.camera
     if model is None and cell_id is not None:
-        model = _stored_cell(cell_id, ctx).camera
+        model = stored_cell(cell_id, ctx).camera
     return Camera.from_schema(model)
 
 

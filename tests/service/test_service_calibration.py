@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from api_schemas.kinds.calibration import CalibrationPatternModel
+
 
 def _submit(client: Any, run_jobs: Any, body: dict[str, Any]) -> dict[str, Any]:
     r = client.post("/v1/jobs", json=body)
@@ -120,3 +122,82 @@ def test_intrinsics_job_from_observed_points(client: Any, run_jobs: Any) -> None
     assert k["cx_px"] + 0.5 == pytest.approx(322.0, abs=1.0)
     assert k["rms_px"] == pytest.approx(0.05 * np.sqrt(2), rel=0.3)
     assert job["result"]["hand_eye"] is None and job["result"]["tool"] is None
+
+
+@pytest.mark.slow
+def test_a_coverage_job_in_a_calibrated_cell_carries_the_residuals(
+    client: Any, run_jobs: Any
+) -> None:
+    """Calibration job (intrinsics + hand-eye) -> cell with its tool and camera -> coverage
+    and motion jobs: their results name the calibration job and show its residuals."""
+    from planning.calibration import pattern_points
+    from planning.calibration.synthetic import perturb_pose, synthetic_hand_eye_pairs
+    from planning.camera import Camera
+    from planning.robot import camera_mount, load_robot
+
+    cam = Camera(distortion=(-0.2, 0.05, 0.0, 0.0, 0.0))
+    obj = pattern_points(CalibrationPatternModel())
+    rng = np.random.default_rng(3)
+    views = []
+    for _ in range(8):
+        R = Rotation.from_euler("xyz", rng.uniform(-30, 30, 3), degrees=True).as_matrix()
+        t = np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.08, 0.08), 0.5]) - R @ obj.mean(0)
+        views.append(
+            (cam.project(obj @ R.T + t) - 0.5 + rng.normal(0, 0.05, (len(obj), 2))).tolist()
+        )
+    truth = perturb_pose(camera_mount(), 3e-3, np.deg2rad(0.5), np.random.default_rng(4))
+    d = synthetic_hand_eye_pairs(load_robot("kr16_2"), truth, 15, seed=7)
+    calib = _submit(
+        client,
+        run_jobs,
+        {
+            "kind": "calibration",
+            "observations": {"width_px": 640, "height_px": 512, "image_points_px": views},
+            "pairs": {
+                "world_from_flange": [T.tolist() for T in d.world_from_flange],
+                "camera_from_target": [T.tolist() for T in d.camera_from_target],
+            },
+        },
+    )
+    assert calib["state"] == "succeeded", calib["error"]
+    res = calib["result"]
+    assert res["camera"]["distortion"][0] == pytest.approx(-0.2, abs=0.02)
+    registration = {"fitness": 0.93, "rmse_m": 4e-4, "n_scan_points": 5000, "job_id": "reg-1"}
+    cell = client.post(
+        "/v1/cells",
+        json={
+            "name": "calibrated",
+            "tool": res["tool"],
+            "camera": res["camera"],
+            "part_registration": registration,
+        },
+    ).json()
+    fast = {
+        "candidates": {"n_samples": 40, "tilts_rad": [0.0], "rolls_rad": [0.0]},
+        "max_viewpoints": 3,
+        "improve": False,
+    }
+    body = {"part": {"demo": "plate"}, "cell_id": cell["id"]}
+    cov = _submit(
+        client,
+        run_jobs,
+        {**body, "kind": "coverage", "options": fast},
+    )
+    assert cov["state"] == "succeeded", cov["error"]
+    prov = cov["result"]["provenance"]
+    he, k = res["hand_eye"], res["intrinsics"]
+    assert prov["cell_id"] == cell["id"]
+    assert prov["tool_calibration"] == {
+        "method": he["method"],
+        "n_pairs": 15,
+        "rotation_rms_rad": he["rotation_rms_rad"],
+        "translation_rms_m": he["translation_rms_m"],
+        "intrinsics_rms_px": k["rms_px"],
+        "job_id": calib["id"],
+    }
+    assert prov["part_registration"] == registration
+    # a job in the default cell used nothing calibrated: no provenance block
+    plain = _submit(
+        client, run_jobs, {"kind": "coverage", "part": {"demo": "plate"}, "options": fast}
+    )
+    assert plain["state"] == "succeeded" and plain["result"]["provenance"] is None

@@ -7,6 +7,7 @@ from planning.coverage import plan_coverage
 from planning.export.viewpoints import viewpoints_csv
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_part_and_cell, options_camera
+from service.jobs.provenance import cell_provenance
 from service.jobs.registry import JobKind
 
 
@@ -15,7 +16,8 @@ def run(request: CoverageJobRequest, ctx: JobContext) -> CoverageResultModel:
     camera = options_camera(request.cell_id, request.options, ctx)
     result = plan_coverage(part, cell, camera, request.options, progress=ctx.progress)
     ctx.add_artifact("viewpoints.csv", "text/csv", viewpoints_csv(result).encode())
-    return result.to_schema()
+    model = result.to_schema()
+    return model.model_copy(update={"provenance": cell_provenance(request.cell_id, ctx)})
 
 
 KIND = JobKind(

@@ -25,6 +25,7 @@ import numpy as np
 
 from api_schemas.kinds.execute import ExecuteEventModel, ExecuteJobRequest, ExecuteResultModel
 from api_schemas.motion import MotionPlanModel
+from api_schemas.provenance import ProvenanceModel
 from api_schemas.thermal import ExcitationModel, SamplingModel
 from api_schemas.twin import TwinOptionsModel
 from planning.robot import Robot, load_robot
@@ -32,6 +33,7 @@ from service.errors import JobCancelled, JobInputError, RobotAdapterError
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_plan_source
 from service.jobs.outputs import store_thermogram
+from service.jobs.provenance import job_provenance
 from service.jobs.registry import JobKind
 from service.robot.adapters import make_adapter
 from service.robot.execution import CaptureWindow, ExecutionEvent, ExecutionReport, ExecutionStopped
@@ -59,7 +61,9 @@ def load_motion_plan(job_id: str, ctx: JobContext) -> MotionPlanModel:
     return MotionPlanModel.model_validate(body)
 
 
-def _result(report: ExecutionReport, events: list[ExecutionEvent]) -> ExecuteResultModel:
+def _result(
+    report: ExecutionReport, events: list[ExecutionEvent], provenance: ProvenanceModel | None
+) -> ExecuteResultModel:
     lat = report.log.latencies_s() * 1e3
     lat = lat if lat.size else np.zeros(1)
     errs = report.viewpoint_errors_rad
@@ -88,6 +92,7 @@ def _result(report: ExecutionReport, events: list[ExecutionEvent]) -> ExecuteRes
             )
             for e in events
         ],
+        provenance=provenance,
     )
 
 
@@ -132,7 +137,7 @@ def run_execute(
     except RobotAdapterError as err:  # refused before anything was sent
         raise JobInputError(str(err)) from None
     ctx.add_artifact("execution_log.csv", "text/csv", report.log.to_csv().encode())
-    result = _result(report, events)
+    result = _result(report, events, job_provenance(request.motion_job_id, ctx))
     ctx.add_artifact(
         "events.json", "application/json", json.dumps(result.model_dump()["events"]).encode()
     )

@@ -10,6 +10,7 @@ from planning.export.viewpoints import viewpoints_csv
 from planning.pipeline import plan_inspection
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_part_and_cell, options_camera
+from service.jobs.provenance import cell_provenance
 from service.jobs.registry import JobKind
 
 
@@ -31,7 +32,7 @@ def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
     assert isinstance(glb, bytes)
     ctx.add_artifact("part.glb", "model/gltf-binary", glb)
     ctx.add_artifact("part_emissivity.glb", "model/gltf-binary", plan_glb(plan, "emissivity"))
-    return model
+    return model.model_copy(update={"provenance": cell_provenance(request.cell_id, ctx)})
 
 
 KIND = JobKind(

@@ -8,6 +8,7 @@ from planning.export.trajectory import trajectory_csv
 from planning.motion import plan_motion
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_coverage_job
+from service.jobs.provenance import cell_provenance
 from service.jobs.registry import JobKind
 
 
@@ -18,7 +19,7 @@ def run(request: MotionJobRequest, ctx: JobContext) -> MotionPlanModel:
     model = plan.to_schema()
     for name, text in motion_plan_krl(plan, source.cell.robot.limits).files.items():
         ctx.add_artifact(name, "text/plain", text.encode())
-    return model
+    return model.model_copy(update={"provenance": cell_provenance(source.cell_id, ctx)})
 
 
 KIND = JobKind(

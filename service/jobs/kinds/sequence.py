@@ -7,11 +7,12 @@ from planning.sequencing import sequence_viewpoints
 from service.errors import JobInputError
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_coverage_job, robot
+from service.jobs.provenance import cell_provenance
 from service.jobs.registry import JobKind
 
 
 def run(request: SequenceJobRequest, ctx: JobContext) -> SequenceResultModel:
-    coverage, _ = load_coverage_job(request.coverage_job_id, ctx)
+    coverage, source = load_coverage_job(request.coverage_job_id, ctx)
     branches = [list(v.q_branches) for v in coverage.viewpoints]
     if not branches:
         raise JobInputError(f"coverage_job_id: job {request.coverage_job_id} has no viewpoints")
@@ -25,7 +26,8 @@ def run(request: SequenceJobRequest, ctx: JobContext) -> SequenceResultModel:
         seed=request.options.seed,
     )
     ctx.progress("sequence", 1.0, f"cost {res.cost_s:.2f} s")
-    return res.to_schema()
+    model = res.to_schema()
+    return model.model_copy(update={"provenance": cell_provenance(source.cell_id, ctx)})
 
 
 KIND = JobKind(
