@@ -8,7 +8,12 @@ from pydantic import Field
 from api_schemas.common import Frozen
 from api_schemas.robot import PartRegistrationModel, ToolCalibrationModel
 
-__all__ = ["ProvenanceModel"]
+__all__ = [
+    "DEFAULT_ROTATION_SIGMA_RAD",
+    "DEFAULT_TRANSLATION_SIGMA_M",
+    "PoseUncertaintyModel",
+    "ProvenanceModel",
+]
 
 
 class ProvenanceModel(Frozen):
@@ -25,4 +30,22 @@ class ProvenanceModel(Frozen):
         default=None,
         description="The scan registration that measured the cell's part pose (registration "
         "job id, fitness, rmse_m); null = the part pose as configured.",
+    )
+
+
+# A mount or part pose nobody measured is taken to be within 2 mm / 0.2 deg (RMS): bracket
+# assembly and fixture tolerance, twice the 1 mm / 0.1 deg a calibration or registration reaches
+# (issue 16's targets), so an unmeasured cell never looks better than a measured one.
+DEFAULT_TRANSLATION_SIGMA_M = 2e-3
+DEFAULT_ROTATION_SIGMA_RAD = 0.0034906585039886592  # 0.2 deg
+
+
+class PoseUncertaintyModel(Frozen):
+    """RMS error of the camera pose a mapping assumes (mount and part pose combined)."""
+
+    translation_sigma_m: float = Field(ge=0, description="RMS translation error, m.")
+    rotation_sigma_rad: float = Field(ge=0, description="RMS rotation error, rad.")
+    source: str = Field(
+        description="Where the figures come from: 'hand-eye', 'registration', 'default' "
+        "(2 mm / 0.2 deg for a term nobody measured), joined with '+'."
     )

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from api_schemas.analysis import AnalysisOptionsModel
+from api_schemas.provenance import PoseUncertaintyModel
+from planning.mapping import FaceMappingUncertainty, mapping_uncertainty, pose_uncertainty
 from planning.parts import Part
 from service.twin.camera import DigitalTwin
 from service.twin.evaluate import DefectScore, Table2Row, score_defect, table2_rows
@@ -38,7 +40,8 @@ class VirtualInspection:
     face_thickness_m (F,) mapped wall (NaN unmeasured); face_defect (F,) bool called defects;
     face_defect_map (F,) bool the analysis' defect map on the mesh; mesh_map the merge details
     (chosen view, its emissivity, overlaps); table2 the five locations; defect the score
-    against the true defect (None without one).
+    against the true defect (None without one); mapping_uncertainty per face how far its
+    value may come from and the thickness spread that causes (``planning.mapping``).
     """
 
     mesh_map: MeshMap
@@ -49,6 +52,7 @@ class VirtualInspection:
     defect: DefectScore | None
     captures: int
     seconds: dict[str, float]
+    mapping_uncertainty: FaceMappingUncertainty
 
 
 def _analysed(
@@ -79,6 +83,7 @@ def inspect_virtually(
     truth: np.ndarray | None = None,
     depth_true_m: float | None = None,
     progress: Progress | None = None,
+    pose_sigma: PoseUncertaintyModel | None = None,
 ) -> VirtualInspection:
     """Record, analyse and map every pose; score against ``truth`` (F,) bool when given.
 
@@ -89,6 +94,8 @@ def inspect_virtually(
     poses : world_from_camera (4, 4) of each recorded pose, in visiting order.
     options : how each record is analysed.
     truth, depth_true_m : the true defect faces and depth, for the score.
+    pose_sigma : the cell's camera-pose uncertainty (``planning.mapping.pose_uncertainty`` of its
+        provenance); default: nothing measured (the stated default).
     """
     report = progress or (lambda stage, fraction, message: None)
     secs = {"capture": 0.0, "analysis": 0.0}
@@ -133,4 +140,11 @@ def inspect_virtually(
         defect=score,
         captures=len(views),
         seconds=secs,
+        mapping_uncertainty=mapping_uncertainty(
+            twin.mesh,
+            np.asarray(poses),
+            mapped.face_view,
+            thickness,
+            pose_sigma or pose_uncertainty(None),
+        ),
     )
