@@ -136,12 +136,10 @@ def face_colours_srgb(values: np.ndarray, scale: ColourScale) -> np.ndarray:
 
 def frustum_segments(world_from_camera: np.ndarray, camera: Camera, depth_m: float) -> np.ndarray:
     """Line segments (8, 2, 3) m of a pyramid from the camera centre to its image corners at
-    ``depth_m`` along the optical axis (z forward, x right, y down)."""
-    hx = camera.width_px / 2 / camera.focal_px * depth_m
-    hy = camera.height_px / 2 / camera.focal_px * depth_m
-    corners = np.array(
-        [[-hx, -hy, depth_m], [hx, -hy, depth_m], [hx, hy, depth_m], [-hx, hy, depth_m]]
-    )
+    ``depth_m`` along the optical axis (z forward, x right, y down): the rays of the corner
+    pixels, so a calibrated lens (distortion, off-centre principal point) is drawn as it sees."""
+    w, h = float(camera.width_px), float(camera.height_px)
+    corners = camera.pixel_rays(np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]])) * depth_m
     T = np.asarray(world_from_camera, dtype=np.float64)
     c = corners @ T[:3, :3].T + T[:3, 3]
     apex = T[:3, 3]

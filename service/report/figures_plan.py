@@ -202,10 +202,9 @@ def pose_radiosity(
     nrm_cam = mesh_world.face_normals[faces] @ R
     irr = lmp.relative_irradiance(pts_cam, nrm_cam) * lmp.peak_irradiance_w_m2
     tri_cam = (mesh_world.triangles[faces] - t) @ R  # (k, 3, 3)
-    z = np.maximum(tri_cam[..., 2], 1e-9)
-    u = cam.focal_px * tri_cam[..., 0] / z + cam.width_px / 2
-    v = cam.focal_px * tri_cam[..., 1] / z + cam.height_px / 2
-    return PoseRadiosity(faces, eps, irr, eps * irr, np.stack([u, v], axis=-1))
+    tri_cam[..., 2] = np.maximum(tri_cam[..., 2], 1e-9)
+    uv = cam.project(tri_cam.reshape(-1, 3)).reshape(*tri_cam.shape[:2], 2)  # through the lens
+    return PoseRadiosity(faces, eps, irr, eps * irr, uv)
 
 
 def pose_radiosity_figure(

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 from api_schemas.coverage import VisibilityOptionsModel
 from planning.camera import Camera, look_at
 from planning.camera.distortion import distort, undistort
+from planning.export.glb import frustum_segments
 from planning.visibility import compute_visibility
 from thermal.mapping import CameraView, map_to_mesh
 
@@ -134,3 +135,12 @@ def test_mapping_with_pixel_rays_matches_the_pinhole_default() -> None:
     )  # fmt: skip
     c = map_to_mesh(mesh, [CameraView(K, pose, values, pixel_rays=dist.pixel_rays)])
     assert (c.face_view >= 0).sum() > (a.face_view >= 0).sum()
+
+
+def test_the_drawn_frustum_ends_at_the_distorted_image_corners() -> None:
+    cam = _distorted_camera()
+    corners = frustum_segments(np.eye(4), cam, 0.5)[:4, 1]  # apex -> corner segments
+    assert np.allclose(corners[:, 2], 0.5)
+    np.testing.assert_allclose(
+        cam.project(corners), [[0, 0], [640, 0], [640, 512], [0, 512]], atol=1e-9
+    )
