@@ -93,6 +93,47 @@ def _canonical_order(pts: np.ndarray, pattern: CalibrationPatternModel) -> np.nd
     return pts
 
 
+def _checked_views(
+    image_points: Sequence[np.ndarray], options: CameraCalibrationOptionsModel
+) -> list[np.ndarray]:
+    """The views as (rows * columns, 2) float64, refused when a view or the count is wrong."""
+    n_pts = options.pattern.rows * options.pattern.columns
+    views = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in image_points]
+    for k, v in enumerate(views):
+        if v.shape != (n_pts, 2) or not np.all(np.isfinite(v)):
+            raise CalibrationError(
+                f"image_points[{k}]: expected {n_pts} finite (u, v) points for a "
+                f"{options.pattern.columns} x {options.pattern.rows} pattern, got {v.shape}"
+            )
+    if len(views) < options.min_views:
+        raise CalibrationError(
+            f"target found in {len(views)} views; need at least min_views={options.min_views}"
+        )
+    return views
+
+
+def _per_view_fit(
+    obj: np.ndarray,
+    views: Sequence[np.ndarray],
+    rvecs: Sequence[np.ndarray],
+    tvecs: Sequence[np.ndarray],
+    K: np.ndarray,
+    d5: np.ndarray,
+) -> tuple[list[float], list[list[list[float]]]]:
+    """Per view: RMS reprojection error (px) and the target pose camera_from_target (4 x 4)."""
+    import cv2
+
+    per_view, poses = [], []
+    for v, rv, tv in zip(views, rvecs, tvecs, strict=True):
+        proj, _ = cv2.projectPoints(obj, rv, tv, K, d5)
+        per_view.append(float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - v) ** 2, axis=1)))))
+        T = np.eye(4)
+        T[:3, :3] = cv2.Rodrigues(rv)[0]
+        T[:3, 3] = np.asarray(tv).ravel()
+        poses.append(T.tolist())
+    return per_view, poses
+
+
 def calibrate_from_points(
     image_points: Sequence[np.ndarray],
     image_size: tuple[int, int],
@@ -110,18 +151,7 @@ def calibrate_from_points(
     """
     import cv2
 
-    n_pts = options.pattern.rows * options.pattern.columns
-    views = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in image_points]
-    for k, v in enumerate(views):
-        if v.shape != (n_pts, 2) or not np.all(np.isfinite(v)):
-            raise CalibrationError(
-                f"image_points[{k}]: expected {n_pts} finite (u, v) points for a "
-                f"{options.pattern.columns} x {options.pattern.rows} pattern, got {v.shape}"
-            )
-    if len(views) < options.min_views:
-        raise CalibrationError(
-            f"target found in {len(views)} views; need at least min_views={options.min_views}"
-        )
+    views = _checked_views(image_points, options)
     obj = pattern_points(options.pattern).astype(np.float32)
     w, h = image_size
     flags = cv2.CALIB_FIX_K3 if options.fix_k3 else 0
@@ -138,14 +168,7 @@ def calibrate_from_points(
     dist = np.asarray(dist, dtype=np.float64).ravel()
     d5 = np.zeros(5)
     d5[: min(5, dist.size)] = dist[:5]
-    per_view, poses = [], []
-    for v, rv, tv in zip(views, rvecs, tvecs, strict=True):
-        proj, _ = cv2.projectPoints(obj.astype(np.float64), rv, tv, K, d5)
-        per_view.append(float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - v) ** 2, axis=1)))))
-        T = np.eye(4)
-        T[:3, :3] = cv2.Rodrigues(rv)[0]
-        T[:3, 3] = np.asarray(tv).ravel()
-        poses.append(T.tolist())
+    per_view, poses = _per_view_fit(obj.astype(np.float64), views, rvecs, tvecs, K, d5)
     return CameraIntrinsicsModel(
         width_px=int(w),
         height_px=int(h),

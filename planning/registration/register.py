@@ -75,6 +75,76 @@ def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarr
     return points[np.sort(rng.choice(len(points), n, replace=False))]
 
 
+def _checked_inputs(
+    scan_points: np.ndarray, initial_world_from_part: np.ndarray, options: RegistrationOptionsModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """The finite scan points (n, 3) and the initial world_from_part (4, 4), refused when
+    unusable."""
+    scan = np.asarray(scan_points, dtype=np.float64)
+    if scan.ndim != 2 or scan.shape[1] != 3:
+        raise RegistrationError(f"scan: expected (n, 3) points, got shape {scan.shape}")
+    scan = scan[np.all(np.isfinite(scan), axis=1)]
+    if len(scan) < 10:
+        raise RegistrationError(f"scan: {len(scan)} finite points; need at least 10")
+    initial = np.asarray(
+        options.initial_pose if options.initial_pose is not None else initial_world_from_part,
+        dtype=np.float64,
+    )
+    if initial.shape != (4, 4) or not np.all(np.isfinite(initial)):
+        raise RegistrationError("initial_pose: expected a finite 4 x 4 world_from_part")
+    return scan, initial
+
+
+def _best_hypothesis(
+    hyps: list[np.ndarray],
+    coarse: np.ndarray,
+    model: SurfaceModel,
+    options: RegistrationOptionsModel,
+    min_bound: float,
+) -> np.ndarray:
+    """part_from_scan (4, 4) of the best hypothesis after a short coarse ICP.
+
+    Every hypothesis is pre-ranked by the trimmed mean distance of the coarse points (robust
+    to outliers and cropping); the coarse ICP runs only on the most promising ones.
+    """
+    pre = []
+    for H in hyps:
+        Hi = _inverse(H)
+        # bounded: far points cost the tree most and only need to count as "far"
+        bound = options.max_correspondence_m
+        d, _ = model.tree.query(coarse @ Hi[:3, :3].T + Hi[:3, 3], distance_upper_bound=bound)
+        d = np.minimum(d, bound)
+        pre.append(float(np.mean(np.sort(d)[: max(1, int(0.7 * len(d)))])))
+    ranked = []
+    for k in np.argsort(pre, kind="stable")[: options.refine_hypotheses]:
+        res = icp_point_to_plane(
+            coarse,
+            model,
+            _inverse(hyps[k]),
+            max_iterations=15,
+            max_correspondence_m=options.max_correspondence_m,
+            min_bound_m=min_bound,
+            tol=1e-5,
+        )
+        fit, rmse, _ = score_pose(coarse, model, res.part_from_scan, options.inlier_distance_m)
+        ranked.append((fit, -rmse, res.part_from_scan))
+    ranked.sort(key=lambda r: (r[0], r[1]), reverse=True)
+    return ranked[0][2]
+
+
+def _check_fit(
+    fitness: float, rmse: float, n_points: int, options: RegistrationOptionsModel
+) -> None:
+    if fitness < options.min_fitness or rmse > options.max_rmse_m:
+        raise ScanMismatchError(
+            f"scan does not match the part: after registration {fitness:.0%} of the "
+            f"{n_points} scan points lie within inlier_distance_m="
+            f"{options.inlier_distance_m * 1e3:.1f} mm of it (min_fitness "
+            f"{options.min_fitness:.0%}), RMSE {rmse * 1e3:.2f} mm (max_rmse_m "
+            f"{options.max_rmse_m * 1e3:.2f} mm): is it a scan of this part, in this cell?"
+        )
+
+
 def register_scan(
     scan_points: np.ndarray,
     mesh: trimesh.Trimesh,
@@ -98,66 +168,25 @@ def register_scan(
     than ``min_fitness`` of the points on the part or an RMSE above ``max_rmse_m``.
     """
     t0 = time.perf_counter()
-    scan = np.asarray(scan_points, dtype=np.float64)
-    if scan.ndim != 2 or scan.shape[1] != 3:
-        raise RegistrationError(f"scan: expected (n, 3) points, got shape {scan.shape}")
-    scan = scan[np.all(np.isfinite(scan), axis=1)]
-    if len(scan) < 10:
-        raise RegistrationError(f"scan: {len(scan)} finite points; need at least 10")
-    initial = np.asarray(
-        options.initial_pose if options.initial_pose is not None else initial_world_from_part,
-        dtype=np.float64,
-    )
-    if initial.shape != (4, 4) or not np.all(np.isfinite(initial)):
-        raise RegistrationError("initial_pose: expected a finite 4 x 4 world_from_part")
+    scan, initial = _checked_inputs(scan_points, initial_world_from_part, options)
     rng = np.random.default_rng(options.seed)
     model = SurfaceModel.from_mesh(mesh, options.model_spacing_m, seed=options.seed)
     coarse = _subsample(scan, options.coarse_points, rng)
     min_bound = max(options.inlier_distance_m / 3.0, model.spacing_m)
-    # Pre-rank every hypothesis by the trimmed mean distance of the coarse points (robust to
-    # outliers and cropping), then run the coarse ICP only on the most promising ones.
     hyps = _hypotheses(initial, model, scan, options.yaw_hypotheses)
-    pre = []
-    for H in hyps:
-        Hi = _inverse(H)
-        # bounded: far points cost the tree most and only need to count as "far"
-        bound = options.max_correspondence_m
-        d, _ = model.tree.query(coarse @ Hi[:3, :3].T + Hi[:3, 3], distance_upper_bound=bound)
-        d = np.minimum(d, bound)
-        pre.append(float(np.mean(np.sort(d)[: max(1, int(0.7 * len(d)))])))
-    ranked = []
-    for k in np.argsort(pre, kind="stable")[: options.refine_hypotheses]:
-        res = icp_point_to_plane(
-            coarse,
-            model,
-            _inverse(hyps[k]),
-            max_iterations=15,
-            max_correspondence_m=options.max_correspondence_m,
-            min_bound_m=min_bound,
-            tol=1e-5,
-        )
-        fit, rmse, _ = score_pose(coarse, model, res.part_from_scan, options.inlier_distance_m)
-        ranked.append((fit, -rmse, res.part_from_scan))
-    ranked.sort(key=lambda r: (r[0], r[1]), reverse=True)
+    guess = _best_hypothesis(hyps, coarse, model, options, min_bound)
     fine = _subsample(scan, options.fine_points, rng)
     best = icp_point_to_plane(
         fine,
         model,
-        ranked[0][2],
+        guess,
         max_iterations=options.max_iterations,
         max_correspondence_m=4.0 * options.inlier_distance_m,
         min_bound_m=min_bound,
     )
     fitness, rmse, n_in = score_pose(scan, model, best.part_from_scan, options.inlier_distance_m)
+    _check_fit(fitness, rmse, len(scan), options)
     world_from_part = _inverse(best.part_from_scan)
-    if fitness < options.min_fitness or rmse > options.max_rmse_m:
-        raise ScanMismatchError(
-            f"scan does not match the part: after registration {fitness:.0%} of the "
-            f"{len(scan)} scan points lie within inlier_distance_m="
-            f"{options.inlier_distance_m * 1e3:.1f} mm of it (min_fitness "
-            f"{options.min_fitness:.0%}), RMSE {rmse * 1e3:.2f} mm (max_rmse_m "
-            f"{options.max_rmse_m * 1e3:.2f} mm): is it a scan of this part, in this cell?"
-        )
     delta = _inverse(initial) @ world_from_part
     return RegistrationResultModel(
         world_from_part=world_from_part.tolist(),

@@ -16,6 +16,15 @@ from typing import Any
 
 import numpy as np
 import typer
+from pydantic import ValidationError
+from rich.progress import BarColumn, Progress, TextColumn
+
+from api_schemas.kinds.calibration import (
+    CalibrationPatternModel,
+    CameraCalibrationOptionsModel,
+    HandEyeOptionsModel,
+    HandEyePairsModel,
+)
 
 __all__ = ["read_image", "register"]
 
@@ -56,21 +65,10 @@ def _write(doc: str, out: Path | None) -> None:
     typer.echo(f"wrote {out}")
 
 
-def _camera(
-    images: list[Path],
-    pattern: str,
-    columns: int,
-    rows: int,
-    spacing_mm: float,
-    pixel_pitch_um: float,
-    out: Path | None,
-) -> None:
-    from pydantic import ValidationError
-    from rich.progress import BarColumn, Progress, TextColumn
-
-    from api_schemas.kinds.calibration import CalibrationPatternModel, CameraCalibrationOptionsModel
-    from planning.calibration import CalibrationError, calibrate_from_points, detect_pattern
-
+def _camera_options(
+    pattern: str, columns: int, rows: int, spacing_mm: float, pixel_pitch_um: float
+) -> CameraCalibrationOptionsModel:
+    """The calibration options of the CLI flags; BadParameter naming the flag."""
     try:
         pat = CalibrationPatternModel(
             kind=pattern,  # type: ignore[arg-type]
@@ -78,7 +76,7 @@ def _camera(
             rows=rows,
             spacing_m=spacing_mm * 1e-3,
         )
-        opts = CameraCalibrationOptionsModel(pattern=pat, pixel_pitch_m=pixel_pitch_um * 1e-6)
+        return CameraCalibrationOptionsModel(pattern=pat, pixel_pitch_m=pixel_pitch_um * 1e-6)
     except ValidationError as exc:
         e = exc.errors()[0]
         flag = {
@@ -88,6 +86,15 @@ def _camera(
         }
         loc = str(e["loc"][-1]) if e["loc"] else ""
         raise typer.BadParameter(e["msg"], param_hint=flag.get(loc, f"--{loc}")) from exc
+
+
+def _detect_all(
+    images: list[Path], pattern: CalibrationPatternModel
+) -> tuple[list[np.ndarray], list[int], tuple[int, int]]:
+    """The target's points in every image where it is found, their indices, and the image
+    (height, width); one progress bar; BadParameter when the images differ in size."""
+    from planning.calibration import detect_pattern
+
     found, used, size = [], [], None
     with Progress(
         TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}")
@@ -102,14 +109,30 @@ def _camera(
                     f"{path.name} is {img.shape[:2]}, {images[0].name} is {size}: one camera",
                     param_hint="IMAGES",
                 )
-            pts = detect_pattern(img, pat)
+            pts = detect_pattern(img, pattern)
             if pts is not None:
                 found.append(pts)
                 used.append(k)
             bar.advance(task)
     assert size is not None
+    return found, used, (int(size[0]), int(size[1]))
+
+
+def _camera(
+    images: list[Path],
+    pattern: str,
+    columns: int,
+    rows: int,
+    spacing_mm: float,
+    pixel_pitch_um: float,
+    out: Path | None,
+) -> None:
+    from planning.calibration import CalibrationError, calibrate_from_points
+
+    opts = _camera_options(pattern, columns, rows, spacing_mm, pixel_pitch_um)
+    found, used, (h, w) = _detect_all(images, opts.pattern)
     try:
-        res = calibrate_from_points(found, (int(size[1]), int(size[0])), opts, used)
+        res = calibrate_from_points(found, (w, h), opts, used)
     except CalibrationError as exc:
         raise typer.BadParameter(
             f"{exc} (target found in {len(found)} of {len(images)} images; check --pattern, "
@@ -120,9 +143,6 @@ def _camera(
 
 
 def _hand_eye(pairs: Path, out: Path, methods: str | None, refine: bool) -> None:
-    from pydantic import ValidationError
-
-    from api_schemas.kinds.calibration import HandEyeOptionsModel, HandEyePairsModel
     from planning.calibration import CalibrationError, calibrate_hand_eye
     from planning.calibration.hand_eye import pairs_from_model
 
