@@ -11,15 +11,27 @@ from api_schemas.robot import PartRegistrationModel, ToolCalibrationModel
 __all__ = [
     "DEFAULT_ROTATION_SIGMA_RAD",
     "DEFAULT_TRANSLATION_SIGMA_M",
+    "CameraProvenanceModel",
     "PoseUncertaintyModel",
     "ProvenanceModel",
 ]
 
 
-class ProvenanceModel(Frozen):
-    """What a job's cell came from. Absent from a result: the default cell, nothing measured."""
+class CameraProvenanceModel(Frozen):
+    """The intrinsics calibration a job's camera came from (``calibration_job_id``)."""
 
-    cell_id: str = Field(description="The stored cell the job used.")
+    job_id: str = Field(description="The calibration job.")
+    reprojection_rms_px: float = Field(ge=0, description="Its RMS reprojection error, px.")
+
+
+class ProvenanceModel(Frozen):
+    """What a job's cell and camera came from. Absent from a result: the default cell and
+    camera, nothing measured."""
+
+    cell_id: str | None = Field(default=None, description="The stored cell the job used.")
+    camera: CameraProvenanceModel | None = Field(
+        default=None, description="The calibration of the camera; null = not calibrated."
+    )
     tool_calibration: ToolCalibrationModel | None = Field(
         default=None,
         description="The hand-eye calibration of the cell's camera mount (calibration job id, "

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
-from api_schemas.kinds._base import JobRequestBase
+from api_schemas.kinds._base import JOB_ID_PATTERN, JobRequestBase
 from api_schemas.parts import PartRef
 
 __all__ = ["REQUEST", "RESULT", "CoverageJobRequest", "CoverageResultModel"]
@@ -19,6 +19,20 @@ class CoverageJobRequest(JobRequestBase):
     kind: Literal["coverage"]
     part: PartRef
     options: CoverageOptionsModel = Field(default_factory=CoverageOptionsModel)
+    calibration_job_id: str | None = Field(
+        default=None,
+        pattern=JOB_ID_PATTERN,
+        description="A succeeded calibration job whose calibrated camera (`result.camera`) the "
+        "job uses instead of the cell's (not together with a camera in `options`).",
+    )
+
+    @model_validator(mode="after")
+    def _one_camera(self) -> CoverageJobRequest:
+        if self.calibration_job_id is not None and self.options.camera is not None:
+            raise ValueError(
+                "set either options.camera or calibration_job_id (the calibrated camera), not both"
+            )
+        return self
 
 
 # The stage's own result model (api_schemas.coverage) is the kind's result.

@@ -10,6 +10,7 @@ from functools import cache
 from api_schemas.camera import CameraModel
 from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
 from api_schemas.inspection import InspectionPlanModel
+from api_schemas.kinds.calibration import CalibrationResultModel
 from api_schemas.kinds.coverage import CoverageJobRequest
 from api_schemas.motion import MotionPlanModel
 from api_schemas.parts import DemoPartRef, PartRef
@@ -28,6 +29,7 @@ from thermal.thermogram import Thermogram
 
 __all__ = [
     "SourcePlan",
+    "load_calibration_job",
     "load_cell",
     "load_coverage_job",
     "load_job_part",
@@ -89,12 +91,32 @@ def load_part_and_cell(ref: PartRef, cell_id: str | None, ctx: JobContext) -> tu
     return part, load_cell(cell_id, part, ctx)
 
 
-def options_camera(cell_id: str | None, options: CoverageOptionsModel, ctx: JobContext) -> Camera:
-    """The options' camera if they set one, else the stored cell's, else the default."""
+def options_camera(
+    cell_id: str | None,
+    options: CoverageOptionsModel,
+    ctx: JobContext,
+    calibration_job_id: str | None = None,
+) -> Camera:
+    """The options' camera if they set one, else the calibration job's, else the stored
+    cell's, else the default."""
     model: CameraModel | None = options.camera
+    if model is None and calibration_job_id is not None:
+        model = load_calibration_job(calibration_job_id, ctx).camera
     if model is None and cell_id is not None:
         model = stored_cell(cell_id, ctx).camera
     return Camera.from_schema(model)
+
+
+def load_calibration_job(job_id: str, ctx: JobContext) -> CalibrationResultModel:
+    """The result of a succeeded calibration job that calibrated a camera (intrinsics)."""
+    rec = _source_job("calibration_job_id", job_id, ("calibration",), ctx)
+    result = CalibrationResultModel.model_validate(rec.result)
+    if result.camera is None or result.intrinsics is None:
+        raise JobInputError(
+            f"calibration_job_id: job {job_id} calibrated no camera (it had no `observations`); "
+            "name a calibration job with target observations"
+        )
+    return result
 
 
 def _source_job(field: str, job_id: str, kinds: tuple[str, ...], ctx: JobContext) -> JobRecord:
@@ -113,11 +135,12 @@ def _source_part(rec: JobRecord) -> tuple[PartRef, str | None]:
 
 
 def _source_camera(rec: JobRecord, cell_id: str | None, ctx: JobContext) -> Camera:
-    """The camera a coverage or inspection job planned with (its options', else its cell's)."""
+    """The camera a coverage or inspection job planned with (see ``options_camera``)."""
     options = rec.request.get("options") or {}
     if rec.kind == "inspection":
         options = options.get("coverage") or {}
-    return options_camera(cell_id, CoverageOptionsModel.model_validate(options), ctx)
+    model = CoverageOptionsModel.model_validate(options)
+    return options_camera(cell_id, model, ctx, rec.request.get("calibration_job_id"))
 
 
 class SourcePlan:
@@ -127,6 +150,7 @@ class SourcePlan:
         self.record = rec
         self.part_ref, self.cell_id = _source_part(rec)
         self.part, self.cell = load_part_and_cell(self.part_ref, self.cell_id, ctx)
+        self.calibration_job_id: str | None = rec.request.get("calibration_job_id")
         self.camera = _source_camera(rec, self.cell_id, ctx)
 
 

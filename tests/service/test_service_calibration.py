@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from api_schemas.camera import CameraModel
 from api_schemas.kinds.calibration import CalibrationPatternModel
+from api_schemas.kinds.coverage import CoverageJobRequest
+from service.jobs.context import JobContext
+from service.jobs.inputs import options_camera
 
 
 def _submit(client: Any, run_jobs: Any, body: dict[str, Any]) -> dict[str, Any]:
@@ -94,7 +98,6 @@ def test_registration_job_finds_the_part_and_refuses_another(client: Any, run_jo
 
 
 def test_intrinsics_job_from_observed_points(client: Any, run_jobs: Any) -> None:
-    from api_schemas.kinds.calibration import CalibrationPatternModel
     from planning.calibration import pattern_points
     from planning.camera import Camera
 
@@ -126,10 +129,11 @@ def test_intrinsics_job_from_observed_points(client: Any, run_jobs: Any) -> None
 
 @pytest.mark.slow
 def test_a_coverage_job_in_a_calibrated_cell_carries_the_residuals(
-    client: Any, run_jobs: Any
+    client: Any, run_jobs: Any, app: Any, settings: Any
 ) -> None:
-    """Calibration job (intrinsics + hand-eye) -> cell with its tool and camera -> coverage
-    and motion jobs: their results name the calibration job and show its residuals."""
+    """Calibration job (intrinsics + hand-eye) -> cell with its tool -> a coverage job using
+    the cell and the calibration job's camera: its result names the calibration job and shows
+    its residuals, and the calibrated camera is the one used."""
     from planning.calibration import pattern_points
     from planning.calibration.synthetic import perturb_pose, synthetic_hand_eye_pairs
     from planning.camera import Camera
@@ -165,19 +169,14 @@ def test_a_coverage_job_in_a_calibrated_cell_carries_the_residuals(
     registration = {"fitness": 0.93, "rmse_m": 4e-4, "n_scan_points": 5000, "job_id": "reg-1"}
     cell = client.post(
         "/v1/cells",
-        json={
-            "name": "calibrated",
-            "tool": res["tool"],
-            "camera": res["camera"],
-            "part_registration": registration,
-        },
+        json={"name": "calibrated", "tool": res["tool"], "part_registration": registration},
     ).json()
     fast = {
         "candidates": {"n_samples": 40, "tilts_rad": [0.0], "rolls_rad": [0.0]},
         "max_viewpoints": 3,
         "improve": False,
     }
-    body = {"part": {"demo": "plate"}, "cell_id": cell["id"]}
+    body = {"part": {"demo": "plate"}, "cell_id": cell["id"], "calibration_job_id": calib["id"]}
     cov = _submit(
         client,
         run_jobs,
@@ -187,6 +186,7 @@ def test_a_coverage_job_in_a_calibrated_cell_carries_the_residuals(
     prov = cov["result"]["provenance"]
     he, k = res["hand_eye"], res["intrinsics"]
     assert prov["cell_id"] == cell["id"]
+    assert prov["camera"] == {"job_id": calib["id"], "reprojection_rms_px": k["rms_px"]}
     assert prov["tool_calibration"] == {
         "method": he["method"],
         "n_pairs": 15,
@@ -196,6 +196,16 @@ def test_a_coverage_job_in_a_calibrated_cell_carries_the_residuals(
         "job_id": calib["id"],
     }
     assert prov["part_registration"] == registration
+    # the calibrated camera is the one the job resolves (as its worker does)
+    ctx = JobContext("j", 1, "w", app.state.store, settings)
+    stored = CoverageJobRequest.model_validate(cov["request"])
+    used = options_camera(stored.cell_id, stored.options, ctx, stored.calibration_job_id)
+    assert used == Camera.from_schema(CameraModel.model_validate(res["camera"]))
+    assert used.distortion[0] == pytest.approx(-0.2, abs=0.02)
+    # one camera per request: options.camera and calibration_job_id together are refused
+    both = {**body, "kind": "coverage", "options": {"camera": {}}}
+    r = client.post("/v1/jobs", json=both)
+    assert r.status_code == 422 and "calibration_job_id" in r.text
     # a job in the default cell used nothing calibrated: no provenance block
     plain = _submit(
         client, run_jobs, {"kind": "coverage", "part": {"demo": "plate"}, "options": fast}

@@ -13,11 +13,13 @@ from service.jobs.registry import JobKind
 
 def run(request: CoverageJobRequest, ctx: JobContext) -> CoverageResultModel:
     part, cell = load_part_and_cell(request.part, request.cell_id, ctx)
-    camera = options_camera(request.cell_id, request.options, ctx)
+    camera = options_camera(request.cell_id, request.options, ctx, request.calibration_job_id)
     result = plan_coverage(part, cell, camera, request.options, progress=ctx.progress)
     ctx.add_artifact("viewpoints.csv", "text/csv", viewpoints_csv(result).encode())
     model = result.to_schema()
-    return model.model_copy(update={"provenance": cell_provenance(request.cell_id, ctx)})
+    return model.model_copy(
+        update={"provenance": cell_provenance(request.cell_id, ctx, request.calibration_job_id)}
+    )
 
 
 KIND = JobKind(

@@ -19,7 +19,9 @@ def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
     plan = plan_inspection(
         part,
         cell=cell,
-        camera=options_camera(request.cell_id, request.options.coverage, ctx),
+        camera=options_camera(
+            request.cell_id, request.options.coverage, ctx, request.calibration_job_id
+        ),
         options=request.options,
         progress=ctx.progress,
     )
@@ -32,7 +34,9 @@ def run(request: InspectionJobRequest, ctx: JobContext) -> InspectionPlanModel:
     assert isinstance(glb, bytes)
     ctx.add_artifact("part.glb", "model/gltf-binary", glb)
     ctx.add_artifact("part_emissivity.glb", "model/gltf-binary", plan_glb(plan, "emissivity"))
-    return model.model_copy(update={"provenance": cell_provenance(request.cell_id, ctx)})
+    return model.model_copy(
+        update={"provenance": cell_provenance(request.cell_id, ctx, request.calibration_job_id)}
+    )
 
 
 KIND = JobKind(

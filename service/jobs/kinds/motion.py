@@ -19,7 +19,9 @@ def run(request: MotionJobRequest, ctx: JobContext) -> MotionPlanModel:
     model = plan.to_schema()
     for name, text in motion_plan_krl(plan, source.cell.robot.limits).files.items():
         ctx.add_artifact(name, "text/plain", text.encode())
-    return model.model_copy(update={"provenance": cell_provenance(source.cell_id, ctx)})
+    return model.model_copy(
+        update={"provenance": cell_provenance(source.cell_id, ctx, source.calibration_job_id)}
+    )
 
 
 KIND = JobKind(

@@ -27,7 +27,9 @@ def run(request: SequenceJobRequest, ctx: JobContext) -> SequenceResultModel:
     )
     ctx.progress("sequence", 1.0, f"cost {res.cost_s:.2f} s")
     model = res.to_schema()
-    return model.model_copy(update={"provenance": cell_provenance(source.cell_id, ctx)})
+    return model.model_copy(
+        update={"provenance": cell_provenance(source.cell_id, ctx, source.calibration_job_id)}
+    )
 
 
 KIND = JobKind(
