@@ -7,10 +7,11 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
+from api_schemas.camera import CameraModel
 from api_schemas.common import Frozen, Pose
+from api_schemas.provenance import ProvenanceModel
 
 __all__ = [
-    "CameraModel",
     "CandidateOptionsModel",
     "CoverageOptionsModel",
     "CoverageResultModel",
@@ -20,23 +21,6 @@ __all__ = [
     "ViewpointModel",
     "VisibilityOptionsModel",
 ]
-
-
-class CameraModel(Frozen):
-    """Thermal camera: pinhole intrinsics, depth band and resolution requirement."""
-
-    width_px: int = Field(default=640, ge=1, description="Sensor width in pixels.")
-    height_px: int = Field(default=512, ge=1, description="Sensor height in pixels.")
-    pixel_pitch_m: float = Field(default=17e-6, gt=0, description="Pixel pitch in metres.")
-    focal_length_m: float = Field(default=12e-3, gt=0, description="Lens focal length in metres.")
-    min_standoff_m: float = Field(default=0.30, gt=0, description="Nearest usable depth (m).")
-    max_standoff_m: float = Field(default=0.80, gt=0, description="Farthest usable depth (m).")
-    ideal_standoff_m: float = Field(
-        default=0.50, gt=0, description="Standoff of the candidate views (m)."
-    )
-    max_pixel_footprint_m: float = Field(
-        default=1.5e-3, gt=0, description="Largest slant footprint of a pixel on the surface (m)."
-    )
 
 
 class EmissivityModelSpec(Frozen):
@@ -179,7 +163,13 @@ class VisibilityOptionsModel(Frozen):
 class CoverageOptionsModel(Frozen):
     """Everything ``plan_coverage`` can be told; each default with its reason."""
 
-    camera: CameraModel = Field(default_factory=CameraModel, description="Camera model.")
+    # null, not a default camera: a request stored and re-read must still tell "not set" (use
+    # the cell's camera) from "set to the paper's camera".
+    camera: CameraModel | None = Field(
+        default=None,
+        description="The thermal camera (a calibration job's `result.camera` for a calibrated "
+        "lens); null = the stored cell's `camera`, else the paper's 640x512 px, 12 mm pinhole.",
+    )
     # The paper's fit of the paint (see planning.emissivity.cosine for the reading).
     emissivity: EmissivityModelSpec = Field(
         default_factory=EmissivityModelSpec, description="Directional emissivity model."
@@ -337,6 +327,11 @@ class CoverageResultModel(Frozen):
         default=None, description="Per face, index of the view giving it (-1 unseen)."
     )
     stats: CoverageStatsModel = Field(description="Counters and timings.")
+    provenance: ProvenanceModel | None = Field(
+        default=None,
+        description="The calibration and registration of the job's cell, with their residuals "
+        "(null: the default cell, nothing calibrated).",
+    )
 
 
 def _cheap_coverage() -> CoverageOptionsModel:

@@ -7,13 +7,15 @@ from __future__ import annotations
 
 from functools import cache
 
-from api_schemas.coverage import CameraModel, CoverageOptionsModel, CoverageResultModel
+from api_schemas.camera import CameraModel
+from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
 from api_schemas.inspection import InspectionPlanModel
+from api_schemas.kinds.calibration import CalibrationResultModel
 from api_schemas.kinds.coverage import CoverageJobRequest
 from api_schemas.motion import MotionPlanModel
 from api_schemas.parts import DemoPartRef, PartRef
 from api_schemas.resources import CellCreate
-from planning.camera import Camera, camera_from_schema
+from planning.camera import Camera
 from planning.cell import Cell, build_cell
 from planning.coverage import CoverageResult
 from planning.motion import MotionPlan
@@ -27,6 +29,7 @@ from thermal.thermogram import Thermogram
 
 __all__ = [
     "SourcePlan",
+    "load_calibration_job",
     "load_cell",
     "load_coverage_job",
     "load_job_part",
@@ -36,6 +39,7 @@ __all__ = [
     "load_thermogram",
     "options_camera",
     "robot",
+    "stored_cell",
 ]
 
 
@@ -57,7 +61,8 @@ def load_job_part(ref: PartRef, ctx: JobContext) -> Part:
     return load_part(path, body["units"], file_type=body["file_type"], name=body["name"])
 
 
-def _stored_cell(cell_id: str, ctx: JobContext) -> CellCreate:
+def stored_cell(cell_id: str, ctx: JobContext) -> CellCreate:
+    """The stored cell resource ``cell_id`` (its layout, camera, tool and part registration)."""
     rec = ctx.store.get_resource("cell", cell_id)
     if rec is None:
         raise JobInputError(f"cell_id: no cell {cell_id} is stored")
@@ -70,7 +75,7 @@ def load_cell(cell_id: str | None, part: Part, ctx: JobContext) -> Cell:
     """The cell holding ``part``: the stored cell's layout, or the default cell."""
     if cell_id is None:
         return build_cell(robot(), part)
-    cell = _stored_cell(cell_id, ctx)
+    cell = stored_cell(cell_id, ctx)
     # a calibrated tool (the calibration job's result) replaces the tool as designed
     rob = (
         robot(cell.robot)
@@ -86,14 +91,32 @@ def load_part_and_cell(ref: PartRef, cell_id: str | None, ctx: JobContext) -> tu
     return part, load_cell(cell_id, part, ctx)
 
 
-def options_camera(cell_id: str | None, options: CoverageOptionsModel, ctx: JobContext) -> Camera:
-    """The options' camera if they set one, else the stored cell's, else the default."""
-    model: CameraModel = options.camera
-    if "camera" not in options.model_fields_set and cell_id is not None:
-        stored = _stored_cell(cell_id, ctx).camera
-        if stored is not None:
-            model = stored
-    return camera_from_schema(model)
+def options_camera(
+    cell_id: str | None,
+    options: CoverageOptionsModel,
+    ctx: JobContext,
+    calibration_job_id: str | None = None,
+) -> Camera:
+    """The options' camera if they set one, else the calibration job's, else the stored
+    cell's, else the default."""
+    model: CameraModel | None = options.camera
+    if model is None and calibration_job_id is not None:
+        model = load_calibration_job(calibration_job_id, ctx).camera
+    if model is None and cell_id is not None:
+        model = stored_cell(cell_id, ctx).camera
+    return Camera.from_schema(model)
+
+
+def load_calibration_job(job_id: str, ctx: JobContext) -> CalibrationResultModel:
+    """The result of a succeeded calibration job that calibrated a camera (intrinsics)."""
+    rec = _source_job("calibration_job_id", job_id, ("calibration",), ctx)
+    result = CalibrationResultModel.model_validate(rec.result)
+    if result.camera is None or result.intrinsics is None:
+        raise JobInputError(
+            f"calibration_job_id: job {job_id} calibrated no camera (it had no `observations`); "
+            "name a calibration job with target observations"
+        )
+    return result
 
 
 def _source_job(field: str, job_id: str, kinds: tuple[str, ...], ctx: JobContext) -> JobRecord:
@@ -111,13 +134,24 @@ def _source_part(rec: JobRecord) -> tuple[PartRef, str | None]:
     return req.part, req.cell_id
 
 
+def _source_camera(rec: JobRecord, cell_id: str | None, ctx: JobContext) -> Camera:
+    """The camera a coverage or inspection job planned with (see ``options_camera``)."""
+    options = rec.request.get("options") or {}
+    if rec.kind == "inspection":
+        options = options.get("coverage") or {}
+    model = CoverageOptionsModel.model_validate(options)
+    return options_camera(cell_id, model, ctx, rec.request.get("calibration_job_id"))
+
+
 class SourcePlan:
-    """An earlier job's plan with the part and cell it was made for."""
+    """An earlier job's plan with the part, cell and camera it was made for."""
 
     def __init__(self, rec: JobRecord, ctx: JobContext) -> None:
         self.record = rec
         self.part_ref, self.cell_id = _source_part(rec)
         self.part, self.cell = load_part_and_cell(self.part_ref, self.cell_id, ctx)
+        self.calibration_job_id: str | None = rec.request.get("calibration_job_id")
+        self.camera = _source_camera(rec, self.cell_id, ctx)
 
 
 def load_coverage_job(job_id: str, ctx: JobContext) -> tuple[CoverageResult, SourcePlan]:

@@ -22,6 +22,8 @@ import trimesh
 from scipy import ndimage
 
 from api_schemas.analysis import AnalysisOptionsModel
+from api_schemas.provenance import PoseUncertaintyModel
+from planning.mapping import FaceMappingUncertainty, mapping_uncertainty, pose_uncertainty
 from planning.parts import Part
 from service.twin.camera import DigitalTwin, TwinCapture
 from service.twin.evaluate import DefectScore, Table2Row, score_defect, table2_rows
@@ -60,7 +62,9 @@ class VirtualInspection:
     face_thickness_m (F,) mapped wall (NaN unmeasured or unresolved); face_defect (F,) bool
     called defects (module docstring); face_defect_map (F,) bool the analysis' defect map on
     the mesh; mesh_map the merge details (chosen view, its emissivity, overlaps); table2 the
-    five locations; defect the score against the true defect (None without one).
+    five locations; defect the score against the true defect (None without one);
+    mapping_uncertainty per face how far its value may come from and the thickness spread
+    that causes (``planning.mapping``).
     """
 
     mesh_map: MeshMap
@@ -71,6 +75,7 @@ class VirtualInspection:
     defect: DefectScore | None
     captures: int
     seconds: dict[str, float]
+    mapping_uncertainty: FaceMappingUncertainty
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,7 +89,10 @@ class _View:
 
     def camera_view(self, values: np.ndarray) -> CameraView:
         cap = self.capture
-        return CameraView(cap.intrinsics, cap.world_from_camera, values, cap.emissivity)
+        # the rays the twin cast (through its lens), so the mapping finds the same faces
+        return CameraView(
+            cap.intrinsics, cap.world_from_camera, values, cap.emissivity, cap.pixel_rays
+        )
 
 
 def _analysed(
@@ -145,7 +153,8 @@ def _record(
         wall, defects = _analysed(cap.thermogram, options)
         secs["analysis"] += time.perf_counter() - t
         # the CAD's face under each pixel by ray casting, as the mapping finds it
-        faces = pixel_faces(mesh, CameraView(cap.intrinsics, cap.world_from_camera, wall))
+        view = CameraView(cap.intrinsics, cap.world_from_camera, wall, None, cap.pixel_rays)
+        faces = pixel_faces(mesh, view)
         nominal_px = np.where(faces >= 0, nominal[np.maximum(faces, 0)], np.nan)
         call = wall_calls(wall, nominal_px, np.asarray(cap.emissivity, dtype=np.float64))
         views.append(_View(cap, wall, call, defects))
@@ -161,6 +170,7 @@ def inspect_virtually(
     truth: np.ndarray | None = None,
     depth_true_m: float | None = None,
     progress: Progress | None = None,
+    pose_sigma: PoseUncertaintyModel | None = None,
 ) -> VirtualInspection:
     """Record, analyse and map every pose; score against ``truth`` (F,) bool when given.
 
@@ -171,6 +181,8 @@ def inspect_virtually(
     poses : world_from_camera (4, 4) of each recorded pose, in visiting order.
     options : how each record is analysed.
     truth, depth_true_m : the true defect faces and depth, for the score.
+    pose_sigma : the cell's camera-pose uncertainty (``planning.mapping.pose_uncertainty`` of its
+        provenance); default: nothing measured (the stated default).
     """
     report = progress or (lambda stage, fraction, message: None)
     secs = {"capture": 0.0, "analysis": 0.0}
@@ -206,4 +218,11 @@ def inspect_virtually(
         defect=score,
         captures=len(views),
         seconds=secs,
+        mapping_uncertainty=mapping_uncertainty(
+            twin.mesh,
+            np.asarray(poses),
+            mapped.face_view,
+            thickness,
+            pose_sigma or pose_uncertainty(None),
+        ),
     )

@@ -6,11 +6,12 @@ import cv2
 import numpy as np
 import pytest
 import trimesh
+from pydantic import ValidationError
 
 from api_schemas.coverage import VisibilityOptionsModel
 from planning.camera import Camera, look_at
 from planning.camera.distortion import distort, undistort
-from planning.errors import CoverageError
+from planning.export.glb import frustum_segments
 from planning.visibility import compute_visibility
 from thermal.mapping import CameraView, map_to_mesh
 
@@ -70,9 +71,11 @@ def test_in_view_follows_the_distorted_sensor_border() -> None:
 
 
 def test_bad_distortion_is_refused() -> None:
-    with pytest.raises(CoverageError, match="distortion"):
+    with pytest.raises(ValidationError, match="distortion"):
         Camera(distortion=(0.1, 0.0, 0.0))  # type: ignore[arg-type]
-    with pytest.raises(CoverageError, match="aspect_ratio"):
+    with pytest.raises(ValidationError, match="distortion"):
+        Camera(distortion=(float("nan"), 0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(ValidationError, match="aspect_ratio"):
         Camera(aspect_ratio=0.0)
 
 
@@ -132,3 +135,12 @@ def test_mapping_with_pixel_rays_matches_the_pinhole_default() -> None:
     )  # fmt: skip
     c = map_to_mesh(mesh, [CameraView(K, pose, values, pixel_rays=dist.pixel_rays)])
     assert (c.face_view >= 0).sum() > (a.face_view >= 0).sum()
+
+
+def test_the_drawn_frustum_ends_at_the_distorted_image_corners() -> None:
+    cam = _distorted_camera()
+    corners = frustum_segments(np.eye(4), cam, 0.5)[:4, 1]  # apex -> corner segments
+    assert np.allclose(corners[:, 2], 0.5)
+    np.testing.assert_allclose(
+        cam.project(corners), [[0, 0], [640, 0], [640, 512], [0, 512]], atol=1e-9
+    )

@@ -26,11 +26,11 @@ from api_schemas.kinds.execute import ExecuteJobRequest, ExecuteResultModel
 from api_schemas.motion import MotionPlanModel
 from api_schemas.thermal import ExcitationModel, SamplingModel
 from api_schemas.twin import TwinOptionsModel
-from planning.camera import Camera
 from service.errors import JobCancelled, JobInputError, RobotAdapterError
 from service.jobs.context import JobContext
 from service.jobs.inputs import SourcePlan, load_plan_source
 from service.jobs.outputs import store_thermogram
+from service.jobs.provenance import job_provenance
 from service.jobs.registry import JobKind
 from service.robot.adapters import make_adapter
 from service.robot.execution import CaptureWindow, ExecutionEvent
@@ -96,7 +96,9 @@ def run_execute(
     except RobotAdapterError as err:  # refused before anything was sent
         raise JobInputError(str(err)) from None
     ctx.add_artifact("execution_log.csv", "text/csv", execution.report.log.to_csv().encode())
-    result = execution_result(execution)
+    result = execution_result(execution).model_copy(
+        update={"provenance": job_provenance(request.motion_job_id, ctx)}
+    )
     ctx.add_artifact(
         "events.json", "application/json", json.dumps(result.model_dump()["events"]).encode()
     )
@@ -126,7 +128,7 @@ def run(request: ExecuteJobRequest, ctx: JobContext) -> ExecuteResultModel:
         return run_execute(request, ctx)
     plan = load_motion_plan(request.motion_job_id, ctx)
     source = load_plan_source(request.motion_job_id, ctx)
-    twin = DigitalTwin(source.part, source.cell, Camera(), _twin_options(plan))
+    twin = DigitalTwin(source.part, source.cell, source.camera, _twin_options(plan))
     robot = source.cell.robot
     ids: list[str] = []
     viewpoints: list[int] = []
