@@ -425,6 +425,8 @@ def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Mate
     """The material (given, or fitted on the sound area) and the forward model of every stage."""
     opts = su.opts
     material = resolved_material(opts)
+    if not opts.fit_material and opts.nominal_thickness_m is None:
+        return material, material.forward(su.heating)  # no sound area needed
     sound = (
         _box_mask(shape, opts.reference)
         if opts.reference

@@ -77,18 +77,21 @@ def test_plan_then_execute_on_the_simulator(
     # gives back the plate's 3 mm wall (plan -> execute -> analyse, no hardware)
     assert res["twin_viewpoints"] == plan["order"]
     assert len(res["twin_thermogram_ids"]) == len(plan["order"])
-    tid = res["twin_thermogram_ids"][0]
-    tg = client.get(f"/v1/thermograms/{tid}").json()
-    assert tg["n_frames"] == 10 + 250 and abs(tg["frame_rate_hz"] - 10.0) < 1e-9
-    ana = _run(client, run_jobs, {"kind": "analysis", "thermogram_id": tid,
-                                  "options": {"cold_frames": 10}})  # fmt: skip
-    wall = np.loadtxt(
-        io.StringIO(client.get(f"/v1/jobs/{ana['id']}/artifacts/thickness_m.csv").text),
-        delimiter=",",
-    )
-    # the plate's pixels read its wall; the rest of the image is the cell behind it
-    near = np.abs(wall[np.isfinite(wall)] - 3.0e-3) < 0.15e-3
-    assert near.sum() > 100, near.sum()  # the first view sees a corner of the plate
+    near_counts = []
+    for tid in res["twin_thermogram_ids"]:
+        tg = client.get(f"/v1/thermograms/{tid}").json()
+        assert tg["n_frames"] == 10 + 250 and abs(tg["frame_rate_hz"] - 10.0) < 1e-9
+        ana = _run(client, run_jobs, {"kind": "analysis", "thermogram_id": tid,
+                                      "options": {"cold_frames": 10}})  # fmt: skip
+        wall = np.loadtxt(
+            io.StringIO(client.get(f"/v1/jobs/{ana['id']}/artifacts/thickness_m.csv").text),
+            delimiter=",",
+        )
+        # the plate's lit pixels read its wall; pixels without signal (the cell behind it,
+        # the plate outside the lamp's footprint) are unresolved (NaN), never a wall
+        near_counts.append(int((np.abs(wall[np.isfinite(wall)] - 3.0e-3) < 0.15e-3).sum()))
+        assert np.isfinite(wall).sum() - near_counts[-1] < 0.02 * wall.size
+    assert max(near_counts) > 100, near_counts  # the best-lit view sees the plate
 
 
 @pytest.mark.slow
