@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
+
+if TYPE_CHECKING:
+    from service.demo import DemoResult
 
 __all__ = ["register"]
 
@@ -16,6 +20,22 @@ def _summary(console: Console, result: object) -> None:
     from service.demo import DemoResult
 
     assert isinstance(result, DemoResult)
+    _plan_table(console, result)
+    if result.baseline is not None:
+        _baseline_table(console, result)
+    _table2(console, result)
+    if result.sequence is not None:
+        _femu_lines(console, result)
+    _inspection_lines(console, result)
+    report = next((f for f in result.files if f.name == "report.html"), None)
+    if report is not None:
+        console.print(f"Report: {report} (self-contained; GLBs and summary.json beside it)")
+    console.print("Files:")
+    for f in result.files:
+        console.print(f"  {f}")
+
+
+def _plan_table(console: Console, result: DemoResult) -> None:
     plan = result.plan
     cov, mot, part = plan.coverage, plan.motion, plan.cell.part
     t = Table(title="Virtual inspection of the demo CFRP bicycle frame (KUKA KR 16-2)")
@@ -34,8 +54,9 @@ def _summary(console: Console, result: object) -> None:
     t.add_row("  of which dwell", f"{mot.dwell_time_s:.1f} s", "")
     t.add_row("planning wall time", f"{plan.seconds['total']:.1f} s", "")
     console.print(t)
-    if result.baseline is not None:
-        _baseline_table(console, result)
+
+
+def _table2(console: Console, result: DemoResult) -> None:
     w = Table(
         title="Table 2, wall in mm: model-based = the digital twin's thermograms (3-D FE at "
         "the locations) mapped onto the mesh; blind = the 1-D FE check"
@@ -53,9 +74,9 @@ def _summary(console: Console, result: object) -> None:
             f"{real}/{r['paper_computed_mm']:.2f}",
         )
     console.print(w)
-    seq = result.sequence
-    if seq is not None:
-        _femu_lines(console, result)
+
+
+def _inspection_lines(console: Console, result: DemoResult) -> None:
     vi = result.inspection
     if vi is not None:
         d = vi.defect
@@ -64,13 +85,18 @@ def _summary(console: Console, result: object) -> None:
                 f"Hidden delamination (down tube, r {d.true_area_m2**0.5 / 3.1416**0.5 * 1e3:.0f} mm,"
                 f" {d.depth_true_m * 1e3:.2f} mm deep): found, position error "
                 f"{(d.position_error_m or 0) * 1e3:.1f} mm, size error {d.size_error or 0:+.0%}, "
-                f"depth error {d.depth_error or 0:+.1%}"
+                f"depth error {d.depth_error or 0:+.1%}; frame-wide IoU {d.iou:.2f}, false calls "
+                f"{d.false_call_area_m2 * 1e6:.0f} mm²"
             )
         else:
             console.print("Hidden delamination: NOT found")
+        u = vi.mapping_uncertainty.summary()
         console.print(
             f"Twin inspection: {vi.captures} poses, "
-            f"{float((vi.mesh_map.face_view >= 0).mean()):.1%} of faces measured"
+            f"{float((vi.mesh_map.face_view >= 0).mean()):.1%} of faces measured; mapping "
+            f"uncertainty ({u['source']}): median {float(u['displacement_median_m']) * 1e3:.1f} mm "
+            f"on the surface, thickness spread median "
+            f"{float(u['value_spread_median']) * 1e3:.3f} mm"
         )
     if result.execution is not None:
         e = result.execution.summary
@@ -78,12 +104,6 @@ def _summary(console: Console, result: object) -> None:
             f"Execution: {e['adapter']}, {e['packets']} packets, {e['late_answers']} late, "
             f"max viewpoint error {float(e['max_viewpoint_error_deg']):.4f} deg"
         )
-    report = next((f for f in result.files if f.name == "report.html"), None)
-    if report is not None:
-        console.print(f"Report: {report} (self-contained; GLBs and summary.json beside it)")
-    console.print("Files:")
-    for f in result.files:
-        console.print(f"  {f}")
 
 
 def _baseline_table(console: Console, result: object) -> None:

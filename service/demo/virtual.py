@@ -255,6 +255,9 @@ def _inspection_summary(vi: VirtualInspection, defect: Delamination) -> dict[str
         "defect_called_area_mm2": None if d is None else d.called_area_m2 * 1e6,
         "defect_false_call_area_mm2": None if d is None else d.false_call_area_m2 * 1e6,
         "measured_face_fraction": float(np.isfinite(vi.face_thickness_m).mean()),
+        # how far a mapped value may have come from (the cell's calibration residuals, or the
+        # stated default when none was measured) and the thickness spread that causes
+        "mapping_uncertainty": vi.mapping_uncertainty.summary(),
         "twin_seconds": vi.seconds,
     }
 
@@ -357,25 +360,8 @@ def run_demo(
             row["model_mm"] = mapped[row["tube"]]
             row["model_error"] = row["model_mm"] / row["nominal_mm"] - 1.0
     report("figures", 0.95, "writing pictures and JSON")
-    files = [
-        cell_figure(plan.cell, plan.coverage, out_dir / "cell_emission_map.png"),
-        trajectory_figure(plan.motion, out_dir / "trajectory.png"),
-    ]
-    t = np.arange(next(iter(curves.values())).size) / FRAME_RATE_HZ
-    files.append(thermal_figure(t, curves, rows, out_dir / "thickness.png"))
-    plan_json = out_dir / "inspection_plan.json"
-    plan_json.write_text(plan.to_schema().model_dump_json(indent=2))
-    thick_json = out_dir / "thickness.json"
-    thick_json.write_text(json.dumps(rows, indent=2))
-    csv = out_dir / "trajectory_12ms.csv"
-    csv.write_text(trajectory_csv(plan.motion.trajectory, dt=0.012))
-    files += [plan_json, thick_json, csv]
+    files = _write_outputs(out_dir, plan, rows, curves)
     report("report", 0.97, "FE snapshot, report.html, GLBs, summary.json")
-    extra = {
-        "fig7": files[0].read_bytes(),
-        "trajectory": files[1].read_bytes(),
-        "thermal": files[2].read_bytes(),
-    }
     extra_summary = _inspection_summary(vi, defect)
     extra_summary["baseline"] = baseline.summary()
     convergence = None
@@ -388,14 +374,15 @@ def run_demo(
         out_dir,
         plan,
         rows,
-        extra,
+        {"fig7": files[0].read_bytes(), "trajectory": files[1].read_bytes(),
+         "thermal": files[2].read_bytes()},
         __doc__ or "",
         quick=quick,
         defect_faces=vi.face_defect,
         convergence=convergence,
         extra_summary=extra_summary,
         face_thickness_m=vi.face_thickness_m,
-    )
+    )  # fmt: skip
     report("done", 1.0, f"wrote {len(files)} files to {out_dir}")
     return DemoResult(
         plan,
@@ -408,3 +395,23 @@ def run_demo(
         paper_cycle_s if sequence is not None else None,
         baseline,
     )
+
+
+def _write_outputs(
+    out_dir: Path, plan: InspectionPlan, rows: list[dict[str, Any]], curves: dict[str, np.ndarray]
+) -> list[Path]:
+    """The figures (cell emission map, trajectory, thermal check; the report embeds these
+    first three in this order), the plan and thickness JSON and the 12 ms trajectory CSV."""
+    files = [
+        cell_figure(plan.cell, plan.coverage, out_dir / "cell_emission_map.png"),
+        trajectory_figure(plan.motion, out_dir / "trajectory.png"),
+    ]
+    t = np.arange(next(iter(curves.values())).size) / FRAME_RATE_HZ
+    files.append(thermal_figure(t, curves, rows, out_dir / "thickness.png"))
+    plan_json = out_dir / "inspection_plan.json"
+    plan_json.write_text(plan.to_schema().model_dump_json(indent=2))
+    thick_json = out_dir / "thickness.json"
+    thick_json.write_text(json.dumps(rows, indent=2))
+    csv = out_dir / "trajectory_12ms.csv"
+    csv.write_text(trajectory_csv(plan.motion.trajectory, dt=0.012))
+    return [*files, plan_json, thick_json, csv]
