@@ -69,7 +69,9 @@ def _table2(console: Console, result: DemoResult) -> None:
         w.add_row(
             r["tube"],
             f"{r['nominal_mm']:.2f}",
-            f"{r['blind_mm']:.2f} {r['blind_error']:+.0%}",
+            "unresolved"
+            if r["blind_mm"] is None
+            else f"{r['blind_mm']:.2f} {r['blind_error']:+.0%}",
             f"{r['model_mm']:.2f} {r['model_error']:+.1%}",
             f"{real}/{r['paper_computed_mm']:.2f}",
         )

@@ -68,7 +68,7 @@ def thermal_figure(
     x = np.arange(len(names))
     ax2.bar(x - 0.27, [r["nominal_mm"] for r in rows], 0.27, label="nominal")
     for k, method in enumerate(("blind", "model")):
-        vals = [r.get(f"{method}_mm", np.nan) for r in rows]
+        vals = [np.nan if r.get(f"{method}_mm") is None else r[f"{method}_mm"] for r in rows]
         ax2.bar(x + 0.27 * k, vals, 0.27, label=f"{method} (median)")
     ax2.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax2.set_ylabel("wall thickness (mm)")

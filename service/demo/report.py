@@ -121,7 +121,7 @@ def summary(plan: InspectionPlan, rows: Sequence[Mapping[str, Any]]) -> dict[str
             "computed_mm": r["model_mm"],
             "error_mm": r["model_mm"] - r["nominal_mm"],
             "blind_mm": r["blind_mm"],
-            "blind_error_mm": r["blind_mm"] - r["nominal_mm"],
+            "blind_error_mm": None if r["blind_mm"] is None else r["blind_mm"] - r["nominal_mm"],
             "paper_real_mm": r["paper_real_mm"],
             "paper_computed_mm": r["paper_computed_mm"],
         }

@@ -145,9 +145,10 @@ def _thickness_study(part: Part, seed: int) -> tuple[list[dict[str, Any]], dict[
             )
             res = analyse(thermo, opts)
             vals = res.thickness.thickness_m[np.isfinite(res.thickness.thickness_m)]
-            med = float(np.median(vals)) * 1e3 if vals.size else float("nan")
+            # every pixel unresolved (the adequacy check refused the estimate): no number
+            med = float(np.median(vals)) * 1e3 if vals.size else None
             row[f"{method}_mm"] = med
-            row[f"{method}_error"] = med / (nominal * 1e3) - 1.0
+            row[f"{method}_error"] = None if med is None else med / (nominal * 1e3) - 1.0
         rows.append(row)
     return rows, curves
 

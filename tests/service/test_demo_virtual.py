@@ -45,8 +45,10 @@ def test_demo_writes_a_consistent_inspection(tmp_path: Path) -> None:
     for r in rows:  # model-based inversion of FE data: a few per cent at 50 mK NETD
         assert abs(r["model_error"]) < 0.03, r
         # blind frequency with C1 calibrated on the model: the 4 mm walls' blind frequency
-        # falls near the first bin of the 25 s record, hence the looser bound
-        assert abs(r["blind_error"]) < 0.15, r
+        # falls near the first bin of the 25 s record, hence the looser bound; where the
+        # adequacy check refuses the blind estimate the wall is unresolved, not a number
+        assert r["blind_mm"] is None or abs(r["blind_error"]) < 0.15, r
+    assert sum(r["blind_mm"] is not None for r in rows) >= 3, rows
     csv = (tmp_path / "trajectory_12ms.csv").read_text().splitlines()
     t = np.array([float(line.split(",")[0]) for line in csv[1:]])
     assert np.allclose(np.diff(t), 0.012)
