@@ -120,6 +120,10 @@ class DefectMap:
     time_s: float = float("nan")
 
 
+# Fewer pixels with signal than this give no sound level (the quadratic surface has 6 terms).
+_MIN_SCORED_PIXELS = 10
+
+
 def sound_surface(
     image: np.ndarray, order: int = 2, iterations: int = 4, valid: np.ndarray | None = None
 ) -> np.ndarray:
@@ -154,6 +158,8 @@ def _score(
     """Robust z (h, w) of ``image`` (h, w; larger = towards a defect) against the sound area;
     0 outside ``valid`` (h, w) bool (pixels without signal neither score nor set the level)."""
     ok = np.ones(image.shape, dtype=bool) if valid is None else valid
+    if ok.sum() < _MIN_SCORED_PIXELS:  # nothing to judge a sound level on: no defect
+        return np.zeros(image.shape)
     # Pixels without signal take the median of the rest before smoothing: their noise must
     # not bleed into their neighbours' score.
     filled = np.where(ok, image, np.median(image[ok]) if ok.any() else 0.0)

@@ -99,3 +99,18 @@ def test_pixels_without_signal_are_unresolved_with_their_reason() -> None:
         )
         assert np.all(np.isnan(tm.thickness_m[:, 15:])) and not res.defects.defects.any()
         assert np.median(tm.thickness_m[:, :15]) == pytest.approx(2e-3, rel=0.03)
+
+
+def test_an_image_without_signal_has_no_defect_and_no_warning() -> None:
+    # a view of the cell behind the part: noise only, every pixel without signal
+    import warnings
+
+    from thermal.defects import detect_defects_in_time
+
+    rng = np.random.default_rng(4)
+    frames = rng.normal(0.0, 0.05, (60, 24, 32))
+    times = np.arange(1, 61) * 0.1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        found = detect_defects_in_time(frames, times, valid=np.zeros((24, 32), dtype=bool))
+    assert not found.defects.any() and not np.any(found.score)
