@@ -2,15 +2,27 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import Field
 
 from api_schemas.common import Frozen
 
-__all__ = ["JOB_ID_PATTERN", "JobRequestBase", "job_ref"]
+__all__ = ["JOB_ID_PATTERN", "CalibrationJobId", "JobRequestBase", "job_ref"]
 
 JOB_ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
+
+# The calibrated camera of a planning job (coverage, inspection); each kind refuses it together
+# with a camera in its options.
+CalibrationJobId = Annotated[
+    str | None,
+    Field(
+        default=None,
+        pattern=JOB_ID_PATTERN,
+        description="A succeeded calibration job whose calibrated camera (`result.camera`) the "
+        "job uses instead of the cell's (not together with a camera in `options`).",
+    ),
+]
 
 
 class JobRequestBase(Frozen):

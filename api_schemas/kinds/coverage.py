@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
-from api_schemas.kinds._base import JOB_ID_PATTERN, JobRequestBase
+from api_schemas.kinds._base import CalibrationJobId, JobRequestBase
 from api_schemas.parts import PartRef
 
 __all__ = ["REQUEST", "RESULT", "CoverageJobRequest", "CoverageResultModel"]
@@ -19,12 +19,7 @@ class CoverageJobRequest(JobRequestBase):
     kind: Literal["coverage"]
     part: PartRef
     options: CoverageOptionsModel = Field(default_factory=CoverageOptionsModel)
-    calibration_job_id: str | None = Field(
-        default=None,
-        pattern=JOB_ID_PATTERN,
-        description="A succeeded calibration job whose calibrated camera (`result.camera`) the "
-        "job uses instead of the cell's (not together with a camera in `options`).",
-    )
+    calibration_job_id: CalibrationJobId = None
 
     @model_validator(mode="after")
     def _one_camera(self) -> CoverageJobRequest:

@@ -19,25 +19,7 @@ from planning.coverage import plan_coverage
 from planning.coverage.plan import refill_candidates
 from planning.emissivity import CosineFit
 from planning.visibility import OcclusionScene, compute_visibility
-
-
-def _blocked(origin: np.ndarray, end: np.ndarray, tris: np.ndarray, tol: float) -> bool:
-    """Möller–Trumbore against every triangle: does the segment origin->end hit one?"""
-    d = end - origin
-    length = float(np.linalg.norm(d))
-    d = d / length
-    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
-    p = np.cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, p)
-    ok = np.abs(det) > 1e-14
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = origin - v0
-    u = np.einsum("ij,ij->i", s, p) * inv
-    q = np.cross(s, e1)
-    v = (q @ d) * inv
-    t = np.einsum("ij,ij->i", e2, q) * inv
-    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9) & (t < length - tol)
-    return bool(hit.any())
+from tests.planning.ray_oracle import segment_blocked
 
 
 def _shelf() -> trimesh.Trimesh:
@@ -88,7 +70,7 @@ def test_refill_visibility_survives_an_independent_recast(rng: np.random.Generat
     tris, centres = mesh.triangles, mesh.triangles_center
     for k in rng.choice(seen.nnz, size=min(200, seen.nnz), replace=False):
         r, j = seen.row[k], seen.col[k]
-        assert not _blocked(eyes[j], centres[r], tris, tol=1e-4 * 0.8 + 2e-4)
+        assert not segment_blocked(eyes[j], centres[r], tris, tol=1e-4 * 0.8 + 2e-4)
 
 
 class _ReachAll:

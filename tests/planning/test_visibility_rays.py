@@ -14,6 +14,7 @@ from planning.visibility import (
     compute_visibility,
     visibility_matrix,
 )
+from tests.planning.ray_oracle import segment_blocked
 
 
 def _plate(n_sub: int = 4) -> trimesh.Trimesh:
@@ -21,26 +22,6 @@ def _plate(n_sub: int = 4) -> trimesh.Trimesh:
     for _ in range(n_sub):
         m = m.subdivide()
     return m
-
-
-def _segment_blocked(origin: np.ndarray, end: np.ndarray, tris: np.ndarray, tol: float) -> bool:
-    """Möller–Trumbore against every triangle: does the open segment origin->end hit one?"""
-    d = end - origin
-    length = np.linalg.norm(d)
-    d = d / length
-    v0, v1, v2 = tris[:, 0], tris[:, 1], tris[:, 2]
-    e1, e2 = v1 - v0, v2 - v0
-    p = np.cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, p)
-    ok = np.abs(det) > 1e-14
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = origin - v0
-    u = np.einsum("ij,ij->i", s, p) * inv
-    q = np.cross(s, e1)
-    v = (q @ d) * inv
-    t = np.einsum("ij,ij->i", e2, q) * inv
-    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9) & (t < length - tol)
-    return bool(hit.any())
 
 
 def test_plate_head_on_sees_top_at_normal_emissivity() -> None:
@@ -131,10 +112,10 @@ def test_independent_recheck_of_claimed_pairs(rng: np.random.Generator) -> None:
     pick_seen = rng.choice(len(seen.row), size=150, replace=False)
     for k in pick_seen:
         r, c = seen.row[k], seen.col[k]
-        assert not _segment_blocked(eyes[c], centres[r], tris, tol=1e-4 * 0.55 + 2e-4)
+        assert not segment_blocked(eyes[c], centres[r], tris, tol=1e-4 * 0.55 + 2e-4)
     for k in rng.choice(len(hidden), size=100, replace=False):
         r, c = hidden[k]
-        assert _segment_blocked(eyes[c], centres[r], tris, tol=5e-4)
+        assert segment_blocked(eyes[c], centres[r], tris, tol=5e-4)
     # the contract wrapper returns the same matrix
     E = visibility_matrix(mesh, poses, Camera(), emissivity_model=FresnelDielectric(), options=opts)
     assert (E != vis.emissivity).nnz == 0
