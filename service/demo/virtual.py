@@ -345,21 +345,16 @@ def run_demo(
         poses = list(executed.poses)
     defect = demo_defect(part)
     twin = _twin(part, plan, defect, quick, sequence)
-    analysis = AnalysisOptionsModel(method="model", cold_frames=twin.options.sampling.cold_frames)
-    material = None
-    if sequence is not None:
-        report("femu", 0.53, f"FEMU material updating on the {REFERENCE_TUBE} reference area")
-        ref = next(t for t in sequence.tubes if t.flux.tube == REFERENCE_TUBE)
-        material = fit_reference_material(part, twin, poses, ref.flux, ref.nominal_m, seed=seed)
-        analysis = material.analysis
+    material = _updated_material(part, twin, poses, sequence, seed, report)
+    analysis = (
+        AnalysisOptionsModel(method="model", cold_frames=twin.options.sampling.cold_frames)
+        if material is None
+        else material.analysis
+    )
     vi = _inspect(part, twin, poses, defect, analysis, report)
     report("thermal", 0.91, "the 1-D check of the Table 2 walls (both methods)")
     rows, curves = _thickness_study(part, seed)
-    mapped = {r.location.tube: r.computed_mm for r in vi.table2}
-    for row in rows:  # the model-based column is the twin inspection's mapped wall
-        if mapped.get(row["tube"]) is not None:
-            row["model_mm"] = mapped[row["tube"]]
-            row["model_error"] = row["model_mm"] / row["nominal_mm"] - 1.0
+    _with_mapped_walls(rows, vi)
     report("figures", 0.95, "writing pictures and JSON")
     files = _write_outputs(out_dir, plan, rows, curves)
     report("report", 0.97, "FE snapshot, report.html, GLBs, summary.json")
@@ -416,3 +411,28 @@ def _write_outputs(
     csv = out_dir / "trajectory_12ms.csv"
     csv.write_text(trajectory_csv(plan.motion.trajectory, dt=0.012))
     return [*files, plan_json, thick_json, csv]
+
+
+def _updated_material(
+    part: Part,
+    twin: DigitalTwin,
+    poses: list[np.ndarray],
+    sequence: DesignedSequence | None,
+    seed: int,
+    report: Progress,
+) -> ReferenceFit | None:
+    """FEMU material updating on the reference tube's area of one twin record (with FEMU)."""
+    if sequence is None:
+        return None
+    report("femu", 0.53, f"FEMU material updating on the {REFERENCE_TUBE} reference area")
+    ref = next(t for t in sequence.tubes if t.flux.tube == REFERENCE_TUBE)
+    return fit_reference_material(part, twin, poses, ref.flux, ref.nominal_m, seed=seed)
+
+
+def _with_mapped_walls(rows: list[dict[str, Any]], vi: VirtualInspection) -> None:
+    """The model-based column of Table 2 is the twin inspection's mapped wall (in place)."""
+    mapped = {r.location.tube: r.computed_mm for r in vi.table2}
+    for row in rows:
+        if mapped.get(row["tube"]) is not None:
+            row["model_mm"] = mapped[row["tube"]]
+            row["model_error"] = row["model_mm"] / row["nominal_mm"] - 1.0
