@@ -101,10 +101,15 @@ def visible_faces(
     centres = mesh.triangles_center[faces]
     pc = (centres - pose[:3, 3]) @ pose[:3, :3]
     z = pc[:, 2]
-    uv = pc @ np.asarray(camera.intrinsics, dtype=np.float64).T
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u, v = uv[:, 0] / z, uv[:, 1] / z
-    inside = (z > 0) & (u >= 0) & (u < camera.width_px) & (v >= 0) & (v < camera.height_px)
+    inside = z > 0
+    # through the camera's own projection (its lens), as everything else that projects
+    uv = camera.project(pc[inside])
+    inside[inside] = (
+        (uv[:, 0] >= 0)
+        & (uv[:, 0] < camera.width_px)
+        & (uv[:, 1] >= 0)
+        & (uv[:, 1] < camera.height_px)
+    )
     to_face = centres - pose[:3, 3]
     dist = np.linalg.norm(to_face, axis=1)
     facing = np.einsum("ij,ij->i", to_face, mesh.face_normals[faces]) < 0
