@@ -1,12 +1,16 @@
 """Shared fixtures (the reference-data folder, seeded random generators, the demo cell) and the
-order the modules run in (longest first, so that no worker is left alone with a long one)."""
+order the modules run in (longest first, so that no worker is left alone with a long one), and
+the quick demo's run, made once per session for every xdist worker."""
 
 from __future__ import annotations
 
 import json
 import os
+import pickle
 from collections import defaultdict
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -14,6 +18,10 @@ import pytest
 from planning.cell import Cell, build_cell
 from planning.parts import bicycle_frame
 from planning.robot import load_robot
+from tests.session_once import once_per_session, snapshot
+
+if TYPE_CHECKING:
+    from service.virtual.demo import DemoResult
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("THERMOPLAN_SHARED_DATA", REPO.parent / "shared" / "data"))
@@ -98,3 +106,22 @@ def demo_cell() -> Cell:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20180618)
+
+
+@pytest.fixture(scope="session")
+def quick_demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Path, DemoResult]]:
+    """``run_demo(out, quick=True)``'s folder and result, run once per session however many
+    modules and xdist workers use it (minutes under load). Every user, the builder too, gets
+    the result back from its pickle (what another worker sees). Read-only: the folder must be
+    unchanged when the session ends."""
+    from service.virtual.demo import run_demo
+
+    def build(folder: Path) -> None:
+        result = run_demo(folder / "demo", quick=True)
+        (folder / "result.pickle").write_bytes(pickle.dumps(result))
+
+    folder = once_per_session(tmp_path_factory, "quick-demo", build)
+    result = pickle.loads((folder / "result.pickle").read_bytes())
+    before = snapshot(folder / "demo")
+    yield folder / "demo", result
+    assert snapshot(folder / "demo") == before, "a test wrote into the shared quick demo folder"

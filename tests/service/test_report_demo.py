@@ -14,14 +14,14 @@ import pytest
 import trimesh
 from PIL import Image
 
-from service.virtual.demo import TABLE2_MM, DemoResult, run_demo
+from service.virtual.demo import TABLE2_MM, DemoResult
 from service.virtual.demo.report import PNG_FILES, write_report_folder
 
 
 @pytest.fixture(scope="module")
-def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, DemoResult]:
-    out = tmp_path_factory.mktemp("demo")
-    return out, run_demo(out, quick=True)
+def quick_run(quick_demo_run: tuple[Path, DemoResult]) -> tuple[Path, DemoResult]:
+    """The session's one quick demo (tests/conftest.py), shared with other modules: read it."""
+    return quick_demo_run
 
 
 @pytest.fixture(scope="module")
