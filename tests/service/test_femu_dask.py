@@ -64,7 +64,7 @@ class Cluster:
         }
 
     def _spawn(self, name: str, *args: str) -> None:
-        log = open(self.log_dir / f"{name}.log", "wb")
+        log = open(self.log_dir / f"{name}.log", "ab")  # a respawned worker appends
         self.procs[name] = subprocess.Popen(
             [str(DASK), *args], cwd=REPO, env=self.env, stdout=log, stderr=subprocess.STDOUT
         )
@@ -75,23 +75,42 @@ class Cluster:
             "scheduler", "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"
         )
         for i in range(n_workers):
-            self._spawn(
-                f"w{i}",
-                "worker",
-                self.address,
-                "--name",
-                f"w{i}",
-                "--nthreads",
-                "1",
-                "--no-nanny",
-                "--no-dashboard",
-                "--host",
-                "127.0.0.1",
-                "--death-timeout",
-                "60",
-            )
+            self._spawn_worker(f"w{i}")
+        self.wait_for_workers(n_workers, timeout_s)
+
+    def _spawn_worker(self, name: str) -> None:
+        self._spawn(
+            name,
+            "worker",
+            self.address,
+            "--name",
+            name,
+            "--nthreads",
+            "1",
+            "--no-nanny",
+            "--no-dashboard",
+            "--host",
+            "127.0.0.1",
+            "--death-timeout",
+            "60",
+        )
+
+    def wait_for_workers(self, n_workers: int, timeout_s: float = 90.0) -> None:
         with Client(self.address, timeout=timeout_s) as client:
             client.wait_for_workers(n_workers, timeout=timeout_s)
+            # a killed worker leaves the scheduler's list only after its heartbeat times out
+            deadline = time.monotonic() + timeout_s
+            while len(client.scheduler_info()["workers"]) != n_workers:
+                assert time.monotonic() < deadline, "the scheduler still lists a dead worker"
+                time.sleep(0.1)
+
+    def respawn_dead_workers(self) -> None:
+        """Each test starts on the full cluster: a worker a test killed is started again."""
+        dead = [n for n, p in self.procs.items() if n != "scheduler" and p.poll() is not None]
+        for name in dead:
+            self._spawn_worker(name)
+        if dead:
+            self.wait_for_workers(len(self.procs) - 1)
 
     def kill(self, name: str) -> None:
         self.procs[name].kill()
@@ -109,14 +128,21 @@ class Cluster:
                 proc.wait(timeout=20)
 
 
-@pytest.fixture
-def cluster(tmp_path: Path) -> Iterator[Cluster]:
-    c = Cluster(tmp_path)
+@pytest.fixture(scope="module")
+def _module_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
+    # one scheduler and its workers for the module: a start-up costs 20-50 s under load
+    c = Cluster(tmp_path_factory.mktemp("dask"))
     try:
         c.start()
         yield c
     finally:
         c.close()
+
+
+@pytest.fixture
+def cluster(_module_cluster: Cluster) -> Cluster:
+    _module_cluster.respawn_dead_workers()
+    return _module_cluster
 
 
 def _material_spec(tmp_path: Path) -> tuple[FemuSpecModel, object]:

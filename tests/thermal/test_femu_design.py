@@ -13,7 +13,13 @@ from thermal.analysis import analyse
 from thermal.errors import ThermalError
 from thermal.excitation import Excitation
 from thermal.femu.ars import ARSCall
-from thermal.femu.design import DesignLimits, DesignObjective, design_excitation, pareto_front
+from thermal.femu.design import (
+    DesignLimits,
+    DesignObjective,
+    DesignOutcome,
+    design_excitation,
+    pareto_front,
+)
 from thermal.laminate import paper_cfrp
 from thermal.simulate import Sampling, simulate
 
@@ -38,10 +44,18 @@ def _independent_thickness(design: dict[str, float], netd: float, pixels: int, s
     return float(np.nanmedian(res.thickness.thickness_m))
 
 
-@pytest.mark.slow
-def test_design_of_a_known_wall_meets_the_tolerance() -> None:
+@pytest.fixture(scope="module")
+def known_wall() -> tuple[DesignObjective, DesignOutcome]:
+    """The design of the down tube's wall, 45 FE runs: checked for its choice and its front."""
     objective = DesignObjective(SPEC, NAMES, (TARGET,), time_weight=1.0)
-    out = design_excitation(objective, ARSCall(BOUNDS, budget=45, seed=0))
+    return objective, design_excitation(objective, ARSCall(BOUNDS, budget=45, seed=0))
+
+
+@pytest.mark.slow
+def test_design_of_a_known_wall_meets_the_tolerance(
+    known_wall: tuple[DesignObjective, DesignOutcome],
+) -> None:
+    objective, out = known_wall
     assert out.ars.n_fe <= 45
     assert out.within_tolerance
     design = objective.design(out.chosen.x)
@@ -56,9 +70,12 @@ def test_design_of_a_known_wall_meets_the_tolerance() -> None:
     assert out.chosen.info["time_per_view_s"] == min(r.info["time_per_view_s"] for r in ok)
 
 
-def test_pareto_front_is_non_dominated_and_sorted_by_time() -> None:
-    objective = DesignObjective(SPEC, NAMES, (TARGET,), time_weight=1.0)
-    out = design_excitation(objective, ARSCall(BOUNDS, budget=30, seed=1))
+@pytest.mark.slow
+def test_pareto_front_is_non_dominated_and_sorted_by_time(
+    known_wall: tuple[DesignObjective, DesignOutcome],
+) -> None:
+    # the known wall's 45 runs (this test ran its own 30 before: the same check, fewer runs)
+    _, out = known_wall
     front = pareto_front(out.ars.runs, max_points=1000)
     feasible = [r for r in out.ars.runs if r.info["feasible"] == 1.0]
     for p in front:

@@ -127,23 +127,35 @@ def test_simulation_data1(shared_data: Path, tmp_path: Path) -> None:
     assert sum(summary["thickness"]["reasons"].values()) == mask.size
 
 
-def test_example_data2_is_honestly_unresolved(shared_data: Path, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def example_data2(shared_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``analyse example-data2 --diffusivity-m2s`` once for the module's two tests of it (read
+    its folder, do not write there)."""
+    out = tmp_path_factory.mktemp("example_data2")
+    _run(_file(shared_data, "example-data2.hdf5"), out, "--diffusivity-m2s", ALPHA_HOST)
+    return out
+
+
+def test_example_data2_is_honestly_unresolved(
+    shared_data: Path, tmp_path: Path, example_data2: Path
+) -> None:
     src = _file(shared_data, "example-data2.hdf5")
-    summary = _run(src, tmp_path, "--diffusivity-m2s", ALPHA_HOST)
+    out = example_data2
+    summary = json.loads((out / "summary.json").read_text())
     mask = _mask(src)
     assert summary["thickness"]["ok"] == 0
-    flags = np.load(tmp_path / "flags.npy")
-    reasons = np.load(tmp_path / "reasons.npy")
+    flags = np.load(out / "flags.npy")
+    reasons = np.load(out / "reasons.npy")
     unresolved = flags == 3
     assert np.all(reasons[unresolved] >= 3)  # each with a reason code, never "none"
-    assert np.all(np.isnan(np.load(tmp_path / "thickness_m.npy")[unresolved]))
+    assert np.all(np.isnan(np.load(out / "thickness_m.npy")[unresolved]))
     assert summary["thickness"]["reasons"].get("model_misfit", 0) > 0.85 * mask.size
-    defects = np.load(tmp_path / "defects.npy")
+    defects = np.load(out / "defects.npy")
     assert _iou(defects, mask) >= 0.5
-    assert _auc(np.load(tmp_path / "defect_score.npy"), mask) > 0.795
+    assert _auc(np.load(out / "defect_score.npy"), mask) > 0.795
     # was < 1.5 %: the region now holds 823 px against the mask's 853 (IoU 0.61 -> 0.66), and
     # its half-maximum edge round the blurred rectangle takes 158 sound pixels [1.7 %]
-    assert _sound_flagged(tmp_path, ~mask) < 0.02
+    assert _sound_flagged(out, ~mask) < 0.02
     # with losses fitted on the sound area the best 1-D fit still misses its own curve by
     # > 2 % [2.1 %; wall 4.02 mm, +6 %]: still no OK wall, the fit's misfit in the summary
     fitted = _run(src, tmp_path / "fit", "--diffusivity-m2s", ALPHA_HOST, "--fit-material")
@@ -205,7 +217,7 @@ def test_plexiglas_needs_the_excitation(shared_data: Path, tmp_path: Path) -> No
 
 
 def test_example_data2_defect_depth_ignores_the_nyquist_bin(
-    shared_data: Path, tmp_path: Path
+    shared_data: Path, tmp_path: Path, example_data2: Path
 ) -> None:
     # truth dp_def 1.334 mm; the real Nyquist bin of the even record once read 0.175 mm, the
     # odd one 1.191 mm. Now: within 20 % or not given, the same for 1000 and 999 frames
@@ -220,7 +232,12 @@ def test_example_data2_defect_depth_ignores_the_nyquist_bin(
     write_thermogram(replace(th, frames=np.asarray(th.frames[:999]), times_s=th.times_s[:999]), odd)
     depths = []
     for i, path in enumerate((src, odd)):
-        summary = _run(path, tmp_path / str(i), "--diffusivity-m2s", ALPHA_HOST)
+        # the whole record's analysis is the module's (example_data2), the odd one's here
+        summary = (
+            json.loads((example_data2 / "summary.json").read_text())
+            if i == 0
+            else _run(path, tmp_path / str(i), "--diffusivity-m2s", ALPHA_HOST)
+        )
         regions = summary["defects"]["regions"]
         assert regions, summary["defects"]
         big = max(regions, key=lambda r: r["pixels"])
