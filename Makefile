@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test prepare lint typecheck pytest bench openapi clean venv system-deps viewer nodeset durations
+.PHONY: demo test prepare lint typecheck numba-cache pytest bench openapi clean venv system-deps viewer nodeset durations
 
 # What the tests need; the benchmarks' reference libraries (the `bench` extra: Open3D alone is
 # ~300 MB) only for `make bench`.
@@ -69,10 +69,15 @@ system-deps:
 pytest: $(STAMP) system-deps viewer nodeset
 	$(PY) -m pytest -n 2 --timeout=900
 
+# numba's kernels (cache=True) compiled into its on-disk cache once (~50 s of CPU on a fresh
+# clone), instead of by each xdist worker at its first use inside a test.
+numba-cache: $(STAMP)
+	$(PY) -m tests.warm_numba
+
 # CI time: the network-bound steps (apt-get, npm ci) overlap the CPU-bound ones (pip's builds,
-# mypy with a cold cache); pytest then has both cores to itself.
+# mypy with a cold cache, numba's compiles); pytest then has both cores to itself.
 prepare:
-	$(MAKE) --no-print-directory -j4 --output-sync=target lint typecheck system-deps viewer nodeset
+	$(MAKE) --no-print-directory -j4 --output-sync=target lint typecheck numba-cache system-deps viewer nodeset
 
 test: prepare
 	$(MAKE) --no-print-directory pytest
