@@ -2,21 +2,15 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Literal
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from service.store import database_url, default_data_dir
+
 __all__ = ["Settings", "default_data_dir"]
-
-
-def default_data_dir() -> Path:
-    """``$XDG_DATA_HOME/thermoplan`` (``~/.local/share/thermoplan``): absolute, so a server
-    and a worker started in different folders still share one store."""
-    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
-    return Path(base).expanduser().resolve() / "thermoplan"
 
 
 class Settings(BaseSettings):
@@ -119,6 +113,4 @@ class Settings(BaseSettings):
 
     def resolved_database_url(self) -> str:
         """The configured URL, or the default SQLite file in the data directory."""
-        if self.database_url:
-            return self.database_url
-        return f"sqlite:///{(self.data_dir / 'thermoplan.sqlite3').resolve()}"
+        return database_url(self.data_dir, self.database_url)

@@ -88,7 +88,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 def load_command(name: str) -> Any:
     """The click command ``name``, its module imported and registered now."""
-    sub = typer.Typer()
+    sub = typer.Typer(rich_markup_mode=None)
     importlib.import_module(COMMANDS[name][0]).register(sub)
     cmd: Any = typer.main.get_command(sub)
     inner = getattr(cmd, "commands", {})
@@ -134,6 +134,9 @@ app = typer.Typer(
     help="Plan, run and evaluate robotic active-thermography inspections.",
     no_args_is_help=True,
     add_completion=False,
+    # click's plain help and errors: rich's formatter costs ~0.3 s of CPU to import, more than
+    # a numpy + scipy import, on every --help and every usage error.
+    rich_markup_mode=None,
     cls=_LazyGroup,
 )
 

@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import typer
+
+if TYPE_CHECKING:
+    from service.store import JobStore
 
 __all__ = ["register"]
 
 
-def _store():  # type: ignore[no-untyped-def]
-    from service.settings import Settings
-    from service.store import open_store
+def _store() -> JobStore:
+    # The two variables Settings would read, without pydantic-settings (~0.3 s of start-up).
+    from service.store import open_store, store_location
 
-    settings = Settings()
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
-    return open_store(settings.resolved_database_url())
+    data_dir, url = store_location()
+    data_dir.mkdir(parents=True, exist_ok=True)
+    return open_store(url)
 
 
 def register(app: typer.Typer) -> None:
@@ -28,7 +33,7 @@ def register(app: typer.Typer) -> None:
         name: str = typer.Option("key", help="A label for the key."),
     ) -> None:
         """Create a key and print it once (only its salted hash is stored)."""
-        from service.web.auth import create_api_key
+        from service.store import create_api_key
 
         store = _store()
         try:

@@ -5,8 +5,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TypeVar
 
-import anyio.to_thread
-
 from service.store.base import (
     FINAL_STATES,
     ArtifactRecord,
@@ -19,9 +17,13 @@ from service.store.base import (
     KeyRecord,
     ResourceRecord,
 )
+from service.store.keys import SCOPE_RANK, SCOPES, create_api_key, verify_key
+from service.store.location import database_url, default_data_dir, store_location
 
 __all__ = [
     "FINAL_STATES",
+    "SCOPES",
+    "SCOPE_RANK",
     "ArtifactRecord",
     "DeliveryRecord",
     "IdempotencyClaim",
@@ -32,8 +34,13 @@ __all__ = [
     "KeyRecord",
     "ResourceRecord",
     "call_store",
+    "create_api_key",
+    "database_url",
+    "default_data_dir",
     "open_store",
     "redact_url",
+    "store_location",
+    "verify_key",
 ]
 
 
@@ -50,6 +57,8 @@ async def call_store(store: object, fn: Callable[..., T], *args: object) -> T:
     """
     if getattr(fn, "__name__", "") in getattr(store, "inline_reads", ()):
         return fn(*args)
+    import anyio.to_thread  # here: the CLI's store commands never need it (~30 ms to import)
+
     return await anyio.to_thread.run_sync(fn, *args)
 
 

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
-import hmac
-import secrets
 import threading
 import time
 from collections.abc import Callable
@@ -14,9 +11,8 @@ from typing import Any
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from service.errors import KeyScopeError
 from service.problems import ApiError
-from service.store import JobStore, KeyRecord, call_store
+from service.store import SCOPE_RANK, SCOPES, call_store, create_api_key, verify_key
 
 __all__ = [
     "SCOPES",
@@ -29,8 +25,6 @@ __all__ = [
     "verify_key",
 ]
 
-SCOPES = ("read", "write", "admin")
-_RANK = {s: i for i, s in enumerate(SCOPES)}
 _bearer = HTTPBearer(auto_error=False, description="API key: `Authorization: Bearer tpk_...`")
 
 
@@ -40,35 +34,7 @@ class Principal:
     scopes: frozenset[str]
 
     def allows(self, scope: str) -> bool:
-        return any(_RANK[s] >= _RANK[scope] for s in self.scopes)
-
-
-def _digest(salt: str, secret: str) -> str:
-    return hmac.new(bytes.fromhex(salt), secret.encode(), hashlib.sha256).hexdigest()
-
-
-def create_api_key(store: JobStore, name: str, scopes: tuple[str, ...]) -> tuple[str, KeyRecord]:
-    """Store a new key (hashed) and return its plaintext, shown to the user once."""
-    bad = [s for s in scopes if s not in _RANK]
-    if bad or not scopes:
-        raise KeyScopeError(f"scopes must be a non-empty subset of {SCOPES}, got {scopes!r}")
-    key_id, secret, salt = secrets.token_hex(6), secrets.token_urlsafe(32), secrets.token_hex(16)
-    rec = KeyRecord(key_id, name, salt, _digest(salt, secret), tuple(scopes), time.time(), False)
-    store.put_key(rec)
-    return f"tpk_{key_id}_{secret}", rec
-
-
-def verify_key(store: JobStore, presented: str) -> KeyRecord | None:
-    """The stored key matching ``presented``, or None (unknown, revoked or wrong secret)."""
-    parts = presented.split("_", 2)
-    if len(parts) != 3 or parts[0] != "tpk" or not parts[1] or not parts[2]:
-        return None
-    rec = store.get_key(parts[1])
-    if rec is None or rec.revoked:
-        return None
-    if not hmac.compare_digest(rec.hash, _digest(rec.salt, parts[2])):
-        return None
-    return rec
+        return any(SCOPE_RANK[s] >= SCOPE_RANK[scope] for s in self.scopes)
 
 
 class KeyCache:

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from service.cli import COMMANDS, app, load_command
+from service.settings import Settings
+from service.store import store_location
 
-HEAVY = ("planning", "thermal", "scipy", "matplotlib", "trimesh", "numba", "fastapi")
+HEAVY = ("planning", "thermal", "scipy", "matplotlib", "trimesh", "numba", "fastapi", "rich")
 
 
 def test_help_lists_every_command_without_importing_the_libraries() -> None:
@@ -67,3 +71,53 @@ def test_the_tsp_command_loads_neither_pydantic_nor_the_rest_of_sequencing() -> 
     solver = "from service.cli.tsp import solve_file\nfrom planning.sequencing import solve_tsp"
     heavy = ("pydantic", "api_schemas.common", "planning.robot", "planning.sequencing.gtsp")
     assert _loaded_after(solver, heavy) == []
+
+
+def test_the_key_commands_load_neither_pydantic_nor_the_web_stack(tmp_path: Path) -> None:
+    # `keys` reads the store's location without pydantic-settings and creates keys without
+    # FastAPI; a whole process, as a user runs it.
+    code = (
+        "import sys\n"
+        "from service.cli import main\n"
+        "for argv in (['keys', 'create', '--scope', 'read'], ['keys', 'list']):\n"
+        "    sys.argv = ['thermoplan', *argv]\n"
+        "    try:\n"
+        "        main()\n"
+        "    except SystemExit as e:\n"
+        "        assert not e.code, e.code\n"
+        "heavy = ('pydantic', 'pydantic_settings', 'fastapi', 'anyio', 'rich', 'numpy')\n"
+        "print(sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    env = {**os.environ, "THERMOPLAN_DATA_DIR": str(tmp_path), "THERMOPLAN_DATABASE_URL": ""}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    key_line, listed, loaded = out.stdout.strip().splitlines()
+    assert key_line.startswith("tpk_") and listed.endswith("\tread\tactive")
+    assert loaded == "[]", f"keys imported {loaded}"
+    assert (tmp_path / "thermoplan.sqlite3").is_file()
+
+
+@pytest.mark.parametrize(
+    "env",
+    [
+        {},
+        {"THERMOPLAN_DATA_DIR": "rel/dir"},
+        {"thermoplan_data_dir": "~/tp"},
+        {"THERMOPLAN_DATA_DIR": "/srv/tp", "THERMOPLAN_DATABASE_URL": "postgresql://u@h/db"},
+        {"XDG_DATA_HOME": "/var/xdg"},
+        {"Thermoplan_Database_Url": "sqlite:////tmp/x.sqlite3"},
+    ],
+)
+def test_the_light_store_location_agrees_with_settings(
+    env: dict[str, str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The oracle is pydantic-settings itself, reading the same environment."""
+    for name in list(os.environ):
+        if name.upper().startswith("THERMOPLAN_") or name == "XDG_DATA_HOME":
+            monkeypatch.delenv(name)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    settings = Settings()
+    assert store_location() == (settings.data_dir, settings.resolved_database_url())
