@@ -1,7 +1,8 @@
 """Sequencing: the order in which the robot visits the viewpoints.
 
 * :func:`solve_tsp` — symmetric TSP (Held–Karp for n <= 12, else a compiled iterated
-  2-opt/Or-opt local search), on a distance matrix or coordinates.
+  2-opt/Or-opt local search; ``TspOptions(engine="auto")`` runs small n in plain Python,
+  without numba), on a distance matrix or coordinates.
 * :func:`read_tsplib`, :func:`tsplib_distance_matrix` — TSPLIB95 input with its exact rounding.
 * :func:`sequence_viewpoints` — generalised TSP in joint space: one IK branch per viewpoint and
   an order, from home and back, minimising :func:`joint_travel_time`.

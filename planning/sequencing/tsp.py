@@ -6,6 +6,9 @@ double-bridge kicks, each followed by local search from the touched cities only 
 the tour is not longer. The kernels are compiled with numba (``cache=True``: the first call on a
 machine compiles them once, ~5-10 s, later processes load the cache in ~0.3 s; either happens
 once per process before the clock of the first solve starts, so it never eats a time limit).
+``TspOptions.engine="auto"`` runs small instances (n <= ``python_max_n``) with the same search
+in plain Python (``_python_ils``) instead, with its own smaller kick budget: importing numba and
+loading its cache (~1.3 s of CPU) would cost more than the whole solve (``thermoplan tsp``).
 
 Reproducibility: the result is a function of (input, seed, number of kicks). The kick budget
 ``TspOptions.max_kicks`` (default proportional to n) normally ends the search; ``time_limit_s``
@@ -22,7 +25,7 @@ from typing import Literal
 import numpy as np
 
 from planning.errors import SequencingError
-from planning.sequencing import _kernels as K
+from planning.sequencing import _python_ils as P
 
 # the distance matrix is dense float64: 10 000 nodes are 0.8 GB, beyond that refuse
 _MAX_DENSE_N = 10_000
@@ -51,11 +54,30 @@ class TspOptions:
     max_kicks: int | None = None
     # Held–Karp up to here: O(2^n n^2) is ~0.6 M steps at n = 12, instant; at 16 it is 16 M.
     exact_max_n: int = 12
+    # "compiled": the numba kernels; "auto": plain Python up to python_max_n nodes, the kernels
+    # beyond; "python": plain Python at any n (slow beyond a few hundred nodes).
+    engine: Literal["compiled", "auto", "python"] = "compiled"
+    # a plain-Python kick costs ~0.3 ms at n = 50-80 (the kernels: ~10 us); up to 80 nodes the
+    # solve stays under ~0.1 s of CPU, less than the numba import it avoids.
+    python_max_n: int = 80
+    # plain-Python budget: python_kicks_per_node * n + python_min_kicks; measured <= 0.9 %
+    # above optimum on eil51, berlin52, st70, eil76 and pr76 for seeds 0..9 (27-83 ms of CPU).
+    python_kicks_per_node: int = 1
+    python_min_kicks: int = 50
 
     def kick_budget(self, n: int) -> int:
         if self.max_kicks is not None:
             return int(self.max_kicks)
         return int(self.kicks_per_node * n + self.min_kicks)
+
+    def uses_python(self, n: int) -> bool:
+        """Whether an instance of ``n`` nodes is solved in plain Python (no numba)."""
+        return self.engine == "python" or (self.engine == "auto" and n <= self.python_max_n)
+
+    def python_kick_budget(self, n: int) -> int:
+        if self.max_kicks is not None:
+            return int(self.max_kicks)
+        return int(self.python_kicks_per_node * n + self.python_min_kicks)
 
 
 @dataclass(frozen=True)
@@ -153,6 +175,8 @@ def held_karp(D: np.ndarray) -> tuple[float, tuple[int, ...]]:
     if n <= 3:
         t = tuple(range(n))
         return (tour_length(a, t) if n > 1 else 0.0), t
+    from planning.sequencing import _kernels as K  # numba: only when asked for
+
     length, tour = K.held_karp(a)
     return float(length), tuple(int(c) for c in tour)
 
@@ -169,9 +193,28 @@ def _canonical(tour: np.ndarray, closed: bool) -> tuple[int, ...]:
     return tuple(t)
 
 
+def _python_ils(
+    D: np.ndarray, options: TspOptions, seed: int, deadline: float, start: np.ndarray | None
+) -> tuple[np.ndarray, int, str]:
+    """:func:`_ils` in plain Python (``_python_ils``), seeded by ``random.Random(seed)``."""
+    n = D.shape[0]
+    eps = 1e-10 * max(float(np.abs(D).max()), 1e-300)
+    rows: list[list[float]] = D.tolist()
+    neigh: list[list[int]] = neighbour_lists(D, options.neighbours).tolist()
+    first = int(np.random.default_rng(seed).integers(n))
+    begin = P.nearest_neighbour(rows, first) if start is None else [int(c) for c in start]
+    tour, kicks, stopped = P.ils(
+        rows, neigh, begin, seed=seed, kicks=options.python_kick_budget(n), deadline=deadline,
+        eps=eps, max_seg=options.max_segment, span=options.kick_span,
+    )  # fmt: skip
+    return np.asarray(tour, dtype=np.int64), kicks, stopped
+
+
 def _ils(
     D: np.ndarray, options: TspOptions, seed: int, deadline: float, start: np.ndarray | None
 ) -> tuple[np.ndarray, int, str]:
+    from planning.sequencing import _kernels as K  # numba: imported by the compiled path only
+
     n = D.shape[0]
     eps = 1e-10 * max(float(np.abs(D).max()), 1e-300)
     neigh = neighbour_lists(D, options.neighbours)
@@ -257,13 +300,18 @@ def solve_tsp(
     planning.errors.SequencingError
         Malformed, non-finite or asymmetric input, or a non-positive time limit.
     """
-    K.warm_up("tsp")  # a cold numba cache compiles here, outside the time limit
     t_start = time.perf_counter()
     opts = options or TspOptions()
     if not time_limit_s > 0:
         raise SequencingError(f"time_limit_s={time_limit_s}: must be > 0 seconds")
     D = _as_matrix(D_or_coords, kind)
     n = D.shape[0]
+    python = opts.uses_python(n + (not closed))
+    if not python:
+        from planning.sequencing import _kernels as K
+
+        K.warm_up("tsp")  # a cold numba cache compiles here, outside the time limit
+        t_start = time.perf_counter()
     if n == 0:
         raise SequencingError("D_or_coords: at least one node is required")
     work = _padded(D, closed)
@@ -273,11 +321,12 @@ def solve_tsp(
         raw = np.arange(m)
         method = "trivial"
     elif m <= opts.exact_max_n:
-        raw = np.asarray(held_karp(work)[1])
+        raw = np.asarray((P.held_karp(work.tolist()) if python else held_karp(work))[1])
     else:
         work = np.ascontiguousarray(work)
         start = _start_tour(initial_tour, n, closed)
-        raw, kicks, stopped = _ils(work, opts, seed, t_start + time_limit_s, start)
+        search = _python_ils if python else _ils
+        raw, kicks, stopped = search(work, opts, seed, t_start + time_limit_s, start)
         method, optimal = "ils", False
     if not closed:
         k = int(np.flatnonzero(raw == n)[0])

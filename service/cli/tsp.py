@@ -20,6 +20,7 @@ def solve_file(
 ) -> dict[str, object]:
     """Solve one TSPLIB file; returns the JSON-ready result (see the command's help)."""
     from planning.sequencing import (
+        TspOptions,
         read_optimum,
         read_solutions,
         read_tsplib,
@@ -30,7 +31,10 @@ def solve_file(
     t0 = time.perf_counter()
     inst = read_tsplib(path)
     D = tsplib_distance_matrix(inst)
-    res = solve_tsp(D, time_limit_s=time_limit_s, seed=seed, kind="matrix")
+    # small instances in plain Python: numba's import and cache (~1.3 s of CPU) would cost
+    # more than their whole solve; larger ones with the compiled kernels
+    opts = TspOptions(engine="auto")
+    res = solve_tsp(D, time_limit_s=time_limit_s, seed=seed, kind="matrix", options=opts)
     if solutions is not None:
         known = read_solutions(solutions)
         optimum = known.get(inst.name, known.get(path.stem))

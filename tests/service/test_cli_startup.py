@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -65,7 +66,7 @@ def _loaded_after(statements: str, modules: tuple[str, ...]) -> list[str]:
 
 def test_the_tsp_command_loads_neither_pydantic_nor_the_rest_of_sequencing() -> None:
     # What `thermoplan tsp` imports: the error tree and the TSPLIB reader without numba, the
-    # solver with numba only; pydantic (the contract models) and the robot models never.
+    # solver (numba for large instances only); pydantic and the robot models never.
     light = "import planning.errors\nfrom planning.sequencing import read_tsplib, read_optimum"
     assert _loaded_after(light, ("numba", "pydantic", "api_schemas.common")) == []
     solver = "from service.cli.tsp import solve_file\nfrom planning.sequencing import solve_tsp"
@@ -121,3 +122,20 @@ def test_the_light_store_location_agrees_with_settings(
         monkeypatch.setenv(name, value)
     settings = Settings()
     assert store_location() == (settings.data_dir, settings.resolved_database_url())
+
+
+def test_a_small_tsp_instance_is_solved_without_numba(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    nodes = "\n".join(
+        f"{i + 1} {x:.0f} {y:.0f}" for i, (x, y) in enumerate(rng.random((40, 2)) * 1e3)
+    )
+    (tmp_path / "r40.tsp").write_text(
+        f"NAME: r40\nTYPE: TSP\nDIMENSION: 40\nEDGE_WEIGHT_TYPE: EUC_2D\n"
+        f"NODE_COORD_SECTION\n{nodes}\nEOF\n"
+    )
+    statements = (
+        "from pathlib import Path\nfrom service.cli.tsp import solve_file\n"
+        f"r = solve_file(Path({str(tmp_path / 'r40.tsp')!r}), time_limit_s=10.0, seed=0)\n"
+        "assert r['method'] == 'ils' and len(r['tour']) == 41, r"
+    )
+    assert _loaded_after(statements, ("numba", "pydantic", "scipy")) == []
