@@ -5,7 +5,9 @@ ServiceError
 ├── JobCancelled      raised inside a job at its next progress report after a cancel
 ├── RobotAdapterError a robot adapter refused a trajectory or stopped the stream
 ├── TwinError         the digital twin cannot be built as asked (walls, patches)
-└── KeyScopeError     an API key asked for with unknown or no scopes (also a ValueError)
+├── KeyScopeError     an API key asked for with unknown or no scopes (also a ValueError)
+└── StoreError        the store asked for what it cannot do: an unsupported database URL,
+                      an artifact name with a path, a state that is not final (a ValueError)
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ __all__ = [
     "KeyScopeError",
     "RobotAdapterError",
     "ServiceError",
+    "StoreError",
     "TwinError",
 ]
 
@@ -44,3 +47,8 @@ class TwinError(ServiceError):
 
 class KeyScopeError(ServiceError, ValueError):
     """An API key was asked for with no scope or an unknown one."""
+
+
+class StoreError(ServiceError, ValueError):
+    """The store was asked for what it cannot do (an unsupported database URL, an artifact
+    name that is not a plain file name, a final state that is not final)."""

@@ -71,3 +71,154 @@ def test_the_wing_rule_catches_an_upward_import(tmp_path: Path) -> None:
     mod.write_text("from service.web.app import create_app\n")
     (m,) = _imports(mod)
     assert WINGS.index(_wing(m + ".x")) < WINGS.index(_wing("service.store.sql.x"))
+
+
+# --- package faces -----------------------------------------------------------------------------
+# service reaches planning and thermal through their faces: a package's ``__init__`` (the names
+# in its ``__all__``), ``planning.errors``, and thermal's flat top-level modules (one concept
+# each, named as its public modules in ``thermal/__init__``). Inner modules are private.
+# Deep imports left when this test was written, in files of other areas or past faces that do
+# not export the name yet (or whose face would import trimesh into a light command): each may
+# not spread, and must leave this list once it goes through a face.
+KNOWN_DEEP: dict[str, set[str]] = {
+    "service/cli/calibrate.py": {"planning.calibration.hand_eye"},
+    "service/cli/coverage.py": {"planning.parts.loading"},
+    "service/cli/femu.py": {"thermal.femu.problem"},
+    "service/cli/krl.py": {
+        "planning.export.krl",
+        "planning.export.krl_setups",
+        "planning.export.rsi_program",
+    },
+    "service/jobs/kinds/calibration.py": {"planning.calibration.hand_eye"},
+    "service/jobs/kinds/femu.py": {"thermal.femu.problem"},
+    "service/virtual/demo/design.py": {"thermal.femu.design_robust", "thermal.femu.problem"},
+    "service/virtual/demo/material.py": {"thermal.femu.material", "thermal.femu.problem"},
+    "service/virtual/report/setups.py": {"planning.export.krl_setups"},
+    "service/web/routers/parts.py": {"planning.parts.loading"},
+}
+
+
+def _module_path(module: str) -> Path:
+    return REPO / module.replace(".", "/")
+
+
+def _public_names(package: str) -> set[str]:
+    tree = ast.parse((_module_path(package) / "__init__.py").read_text())
+    for node in tree.body:
+        targets = node.targets if isinstance(node, ast.Assign) else []
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            return set(ast.literal_eval(node.value))  # type: ignore[union-attr]
+    return set()
+
+
+def _face_problem(module: str, names: list[str]) -> str | None:
+    """Why importing ``names`` from ``module`` passes a face, or None when it does not."""
+    parts = module.split(".")
+    if (_module_path(module) / "__init__.py").is_file():
+        hidden = [n for n in names if n not in _public_names(module)]
+        return f"{module} does not export {hidden}" if hidden else None
+    if module == "planning.errors" or (parts[0] == "thermal" and len(parts) == 2):
+        return None
+    return f"{module} is an inner module"
+
+
+def _deep_imports(path: Path) -> list[tuple[str, str]]:
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            module, names = node.module, [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            found += [(a.name, f"import {a.name}") for a in node.names
+                      if a.name.split(".")[0] in ("planning", "thermal") and "." in a.name]  # fmt: skip
+            continue
+        else:
+            continue
+        if module.split(".")[0] in ("planning", "thermal"):
+            problem = _face_problem(module, names)
+            if problem:
+                found.append((module, problem))
+    return found
+
+
+def test_service_imports_planning_and_thermal_only_through_their_faces() -> None:
+    bad, seen = [], set()
+    for p in _modules("service"):
+        rel = p.relative_to(REPO).as_posix()
+        for module, problem in _deep_imports(p):
+            if module in KNOWN_DEEP.get(rel, set()):
+                seen.add((rel, module))
+            else:
+                bad.append(f"{rel}: {problem}")
+    gone = [f"{r}: {m} (through a face now: drop it from KNOWN_DEEP)"
+            for r, ms in KNOWN_DEEP.items() for m in ms if (r, m) not in seen]  # fmt: skip
+    assert not bad + gone, "\n".join(bad + gone)
+
+
+def test_the_face_rule_catches_an_inner_module_and_an_unexported_name() -> None:
+    assert _face_problem("planning.coverage.plan", ["cell_occluders"]) is not None
+    assert _face_problem("planning.coverage", ["no_such_name"]) is not None
+    assert _face_problem("planning.coverage", ["plan_setups"]) is None
+    assert _face_problem("thermal.laminate", ["paper_cfrp"]) is None
+
+
+# --- the error tree ----------------------------------------------------------------------------
+# Every exception the project raises derives from api_schemas.errors.ThermoplanError, except
+# where a protocol dictates the built-in type: pydantic validators (ValueError), a module's
+# ``__getattr__`` (AttributeError), ``json.dumps``' default hook (TypeError), abstract methods
+# (NotImplementedError). The rest below were there when this test was written, in other areas:
+# each must leave the list when it raises from its tree.
+PROTOCOL_RAISES = {
+    ("api_schemas/__init__.py", "__getattr__", "AttributeError"),
+    ("planning/sequencing/__init__.py", "__getattr__", "AttributeError"),
+    ("service/web/middleware.py", "_canonical_default", "TypeError"),
+    ("service/store/sql_base.py", "_columns", "NotImplementedError"),
+    ("service/store/sql_base.py", "_connect", "NotImplementedError"),
+}
+KNOWN_BUILTIN_RAISES = {
+    # import-time consistency checks of the kind and demo registries (programming errors)
+    ("api_schemas/kinds/__init__.py", "kind_models", "RuntimeError"),
+    ("planning/parts/demo.py", "<module>", "RuntimeError"),
+    ("service/jobs/registry.py", "job_kinds", "RuntimeError"),
+    ("service/partcheck.py", "check_stored_part", "KeyError"),
+    ("service/virtual/demo/material.py", "reference_thermogram", "ValueError"),
+}
+_BUILTIN_ERRORS = {
+    name
+    for name, obj in vars(__import__("builtins")).items()
+    if isinstance(obj, type) and issubclass(obj, BaseException)
+}
+
+
+def _builtin_raises(path: Path, root: Path = REPO) -> set[tuple[str, str, str]]:
+    """``(file, function, exception)`` of each ``raise`` of a built-in exception, outside
+    pydantic validators (functions decorated with a ``*validator``)."""
+    rel, out = path.relative_to(root).as_posix(), set()
+    stack: list[tuple[ast.AST, ast.AST | None]] = [(ast.parse(path.read_text()), None)]
+    while stack:
+        node, fn = stack.pop()
+        for child in ast.iter_child_nodes(node):
+            inner = child if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef) else fn
+            stack.append((child, inner))
+            if not isinstance(child, ast.Raise) or child.exc is None:
+                continue
+            exc = child.exc.func if isinstance(child.exc, ast.Call) else child.exc
+            name = exc.id if isinstance(exc, ast.Name) else ""
+            decorators = getattr(fn, "decorator_list", [])
+            if name in _BUILTIN_ERRORS and not any(
+                "validator" in ast.unparse(d) for d in decorators
+            ):
+                out.add((rel, getattr(fn, "name", "<module>"), name))
+    return out
+
+
+def test_every_raised_error_is_in_the_error_tree() -> None:
+    found = {r for pkg in ALLOWED for p in _modules(pkg) for r in _builtin_raises(p)}
+    allowed = PROTOCOL_RAISES | KNOWN_BUILTIN_RAISES
+    assert not found - allowed, sorted(found - allowed)
+    assert not KNOWN_BUILTIN_RAISES - found, f"fixed: drop {sorted(KNOWN_BUILTIN_RAISES - found)}"
+
+
+def test_the_raise_scan_sees_a_builtin_raise(tmp_path: Path) -> None:
+    mod = tmp_path / "m.py"
+    mod.write_text("def f(x):\n    if x:\n        raise ValueError(x)\n")
+    assert _builtin_raises(mod, tmp_path) == {("m.py", "f", "ValueError")}

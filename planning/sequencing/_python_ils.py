@@ -163,11 +163,14 @@ def _kick(tour: list[int], rng: random.Random, span: int) -> _Move:
     return r[:1] + r[1 + a : 1 + a + b] + r[1 : 1 + a] + r[1 + a + b :], touched
 
 
-def ils(D: Matrix, neigh: list[list[int]], start: list[int], *, seed: int, kicks: int,
+def ils(D: Matrix, neigh: list[list[int]], start: list[int] | None, *, seed: int, kicks: int,
         deadline: float, eps: float, max_seg: int, span: int) -> tuple[list[int], int, str]:  # fmt: skip
-    """Iterated local search from ``start``: ``(tour, kicks done, what stopped it)``."""
+    """Iterated local search from ``start`` (None: nearest neighbour from a seeded random city):
+    ``(tour, kicks done, what stopped it)``."""
     rng = random.Random(seed)
     n = len(D)
+    if start is None:
+        start = nearest_neighbour(D, rng.randrange(n))
     span = max(1, min(span, (n - 2) // 2))
     tour = local_search(D, neigh, list(start), range(n), eps, max_seg)
     best = tour_length(D, tour)

@@ -60,8 +60,8 @@ class TspOptions:
     # a plain-Python kick costs ~0.3 ms at n = 50-80 (the kernels: ~10 us); up to 80 nodes the
     # solve stays under ~0.1 s of CPU, less than the numba import it avoids.
     python_max_n: int = 80
-    # plain-Python budget: python_kicks_per_node * n + python_min_kicks; measured <= 0.9 %
-    # above optimum on eil51, berlin52, st70, eil76 and pr76 for seeds 0..9 (27-83 ms of CPU).
+    # plain-Python budget: python_kicks_per_node * n + python_min_kicks; measured <= 1.5 %
+    # above optimum on eil51, berlin52, st70, eil76 and pr76 for seeds 0..9 (30-70 ms of CPU).
     python_kicks_per_node: int = 1
     python_min_kicks: int = 50
 
@@ -197,15 +197,15 @@ def _python_ils(
     D: np.ndarray, options: TspOptions, seed: int, deadline: float, start: np.ndarray | None
 ) -> tuple[np.ndarray, int, str]:
     """:func:`_ils` in plain Python (``_python_ils``), seeded by ``random.Random(seed)``."""
-    n = D.shape[0]
     eps = 1e-10 * max(float(np.abs(D).max()), 1e-300)
     rows: list[list[float]] = D.tolist()
     neigh: list[list[int]] = neighbour_lists(D, options.neighbours).tolist()
-    first = int(np.random.default_rng(seed).integers(n))
-    begin = P.nearest_neighbour(rows, first) if start is None else [int(c) for c in start]
+    # random.Random, not numpy's generator: numpy.random alone costs ~40 ms to import
+    begin = None if start is None else [int(c) for c in start]
+    budget = options.python_kick_budget(len(rows))
     tour, kicks, stopped = P.ils(
-        rows, neigh, begin, seed=seed, kicks=options.python_kick_budget(n), deadline=deadline,
-        eps=eps, max_seg=options.max_segment, span=options.kick_span,
+        rows, neigh, begin, seed=seed, kicks=budget, deadline=deadline, eps=eps,
+        max_seg=options.max_segment, span=options.kick_span,
     )  # fmt: skip
     return np.asarray(tour, dtype=np.int64), kicks, stopped
 

@@ -73,12 +73,13 @@ def _parse_box(text: str | None) -> tuple[int, int, int, int] | None:
     if text is None:
         return None
     parts = text.split(",")
+    message = f"--reference: expected x0,y0,x1,y1 in integer pixels; got {text!r}"
+    if len(parts) != 4:
+        raise _fail(message)
     try:
-        if len(parts) != 4:
-            raise ValueError
         x0, y0, x1, y1 = (int(p) for p in parts)
-    except ValueError as exc:
-        raise _fail(f"--reference: expected x0,y0,x1,y1 in integer pixels; got {text!r}") from exc
+    except ValueError as exc:  # int() of a non-integer
+        raise _fail(message) from exc
     return x0, y0, x1, y1
 
 

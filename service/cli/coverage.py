@@ -16,11 +16,9 @@ from api_schemas.coverage import CoverageOptionsModel, PartSourceModel
 from api_schemas.robot import CellSpecModel
 from planning.camera import Camera
 from planning.cell import Cell, build_cell
-from planning.coverage import CoverageResult
-from planning.coverage.setups import plan_setups
+from planning.coverage import CoverageResult, plan_setups
 from planning.errors import PartError, PlanningError
-from planning.parts import Part, load_part
-from planning.parts.cad import CadOptions
+from planning.parts import CadOptions, Part, load_part
 from planning.parts.loading import UNIT_SCALE
 from planning.placement import place_part
 from planning.robot import load_robot

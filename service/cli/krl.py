@@ -136,8 +136,7 @@ def _setups_krl(text: str, out: Path, name: str, part: str, units: str, approx: 
     from planning.export.krl import KrlOptions
     from planning.export.krl_setups import SetupPlan, setups_krl
     from planning.motion import MotionPlan
-    from planning.robot import load_robot
-    from planning.robot.poses import pose_from_schema
+    from planning.robot import load_robot, pose_from_schema
     from service.cli.inputs import load_part_arg
 
     model = SetupsMotionPlanModel.model_validate_json(text)

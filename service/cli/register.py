@@ -30,7 +30,7 @@ def _run(
 
     from api_schemas.kinds.registration import RegistrationOptionsModel
     from api_schemas.robot import CellSpecModel
-    from planning.cell.spec import default_part_pose
+    from planning.cell import default_part_pose
     from planning.errors import PartError
     from planning.parts import demo_part_names
     from planning.registration import RegistrationError, ScanMismatchError, read_scan, register_scan

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TypeVar
 
+from service.errors import StoreError
 from service.store.base import (
     FINAL_STATES,
     ArtifactRecord,
@@ -83,7 +84,7 @@ def open_store(url: str, *, migrate: bool = True) -> JobStore:
 
         store = PostgresJobStore(url)
     else:
-        raise ValueError(
+        raise StoreError(
             f"database_url {url!r} is not supported: use sqlite:///path or postgresql://..."
         )
     if migrate:

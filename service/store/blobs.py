@@ -18,6 +18,8 @@ import shutil
 from pathlib import Path
 from typing import Literal
 
+from service.errors import StoreError
+
 __all__ = ["BlobKind", "BlobStore"]
 
 BlobKind = Literal["part", "thermogram"]
@@ -47,7 +49,7 @@ class BlobStore:
     def write_artifact(self, job_id: str, attempt: int, name: str, data: bytes) -> Path:
         """Write one artifact; returns its path relative to the data folder."""
         if "/" in name or name.startswith(".") or not name:
-            raise ValueError(f"artifact name must be a plain file name, got {name!r}")
+            raise StoreError(f"artifact name must be a plain file name, got {name!r}")
         rel = self.artifact_dir(job_id, attempt) / name
         write_atomic(self.data_dir / rel, data)
         return rel

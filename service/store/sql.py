@@ -12,6 +12,7 @@ import time
 import uuid
 from typing import Any, Literal
 
+from service.errors import StoreError
 from service.store.base import (
     FINAL_STATES,
     ArtifactRecord,
@@ -282,7 +283,7 @@ class SqlJobStore(SqlBase):
         event_payload: str | None = None,
     ) -> bool:
         if state not in FINAL_STATES:
-            raise ValueError(f"state must be one of {sorted(FINAL_STATES)}, got {state!r}")
+            raise StoreError(f"state must be one of {sorted(FINAL_STATES)}, got {state!r}")
         now = time.time()
         # A succeeded job is stored at 1.0 whatever its last report was; a failed or cancelled
         # one keeps the fraction it reached, which the job resource puts into its message

@@ -9,6 +9,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import ClassVar
 
+from service.errors import StoreError
 from service.store.dbapi import Connection, Cursor
 from service.store.sql import SqlJobStore
 
@@ -35,7 +36,7 @@ class SqliteJobStore(SqlJobStore):
         super().__init__(url)
         path = url.removeprefix("sqlite:///")
         if not path or path == url:
-            raise ValueError(f"database_url must look like sqlite:///path, got {url!r}")
+            raise StoreError(f"database_url must look like sqlite:///path, got {url!r}")
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # SQLite has one writer at a time; threads of this process queue on a mutex instead
