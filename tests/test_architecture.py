@@ -222,3 +222,80 @@ def test_the_raise_scan_sees_a_builtin_raise(tmp_path: Path) -> None:
     mod = tmp_path / "m.py"
     mod.write_text("def f(x):\n    if x:\n        raise ValueError(x)\n")
     assert _builtin_raises(mod, tmp_path) == {("m.py", "f", "ValueError")}
+
+
+# --- Any in service signatures -----------------------------------------------------------------
+# ``Any`` in a signature of service/ is allowed only for JSON passed through: the value type of a
+# JSON object (``dict[str, Any]``, ``Mapping[str, Any]``, at any depth), or a parameter named
+# for a JSON document or one of its values (JSON_NAMES). Every other ``Any`` is counted per file
+# below; a count may not grow (type the new code: pydantic models, TypedDicts, Protocols such
+# as service.web.deps.AppState, ``Annotated[Principal, Depends(...)]`` aliases) and must be
+# lowered here when a file gets typed.
+JSON_NAMES = {"body", "value", "obj", "node"}
+KNOWN_ANY: dict[str, int] = {
+    # typer's private copy of click's types (typer._click) is not exported
+    "service/cli/__init__.py": 8,
+    "service/jobs/admission.py": 2,
+    "service/jobs/registry.py": 1,
+    "service/opcua/model.py": 1,
+    "service/opcua/receiver.py": 1,
+    "service/opcua/responses.py": 7,
+    "service/opcua/security.py": 4,
+    "service/opcua/server.py": 15,
+    "service/problems.py": 3,
+    "service/web/openapi.py": 1,  # _walk returns the JSON node it is given
+    "service/web/routers/jobs.py": 1,
+}
+
+
+def _any_nodes(annotation: ast.expr | None) -> list[ast.AST]:
+    """The ``Any`` names in ``annotation`` that are not the value type of a JSON object."""
+    if annotation is None:
+        return []
+    json_values: set[int] = set()
+    for node in ast.walk(annotation):
+        if isinstance(node, ast.Subscript) and ast.unparse(node.value) in ("dict", "Mapping"):
+            key_value = node.slice.elts if isinstance(node.slice, ast.Tuple) else []
+            if len(key_value) == 2 and ast.unparse(key_value[0]) == "str":
+                json_values.add(id(key_value[1]))
+    return [
+        n
+        for n in ast.walk(annotation)
+        if (isinstance(n, ast.Name) and n.id == "Any") and id(n) not in json_values
+    ]
+
+
+def any_in_signatures(source: str) -> list[str]:
+    """``function:parameter`` for each non-JSON ``Any`` in the signatures of ``source``."""
+    out = []
+    for fn in ast.walk(ast.parse(source)):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        a = fn.args
+        params = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
+        for p in params:
+            if p.arg not in JSON_NAMES:
+                out += [f"{fn.name}:{p.arg}"] * len(_any_nodes(p.annotation))
+        out += [f"{fn.name}:return"] * len(_any_nodes(fn.returns))
+    return out
+
+
+def test_any_in_service_signatures_only_for_json_passthrough() -> None:
+    bad = []
+    for p in _modules("service"):
+        rel = p.relative_to(REPO).as_posix()
+        found = any_in_signatures(p.read_text())
+        limit = KNOWN_ANY.get(rel, 0)
+        if len(found) > limit:
+            bad.append(f"{rel}: {len(found)} Any (allowed {limit}): {found}")
+        elif len(found) < limit:
+            bad.append(f"{rel}: {len(found)} Any now: lower KNOWN_ANY to {len(found)}")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_any_count_tells_json_from_the_rest() -> None:
+    src = (
+        "def f(a: Any, body: Any, c: dict[str, Any], d: list[Mapping[str, Any]],\n"
+        "      e: dict[int, Any], g: Callable[..., Any]) -> tuple[dict[str, Any], Any]: ...\n"
+    )
+    assert sorted(any_in_signatures(src)) == ["f:a", "f:e", "f:g", "f:return"]

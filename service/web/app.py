@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import logging
 import threading
-from contextlib import asynccontextmanager
-from typing import Any
+from collections.abc import AsyncIterator, Callable
+from contextlib import AbstractAsyncContextManager, asynccontextmanager
 
 from fastapi import Depends, FastAPI
 from prometheus_client import Counter
@@ -56,11 +56,13 @@ TAGS = [
 ]
 
 
-def _lifespan(store: JobStore, settings: Settings, own_store: bool) -> Any:
+def _lifespan(
+    store: JobStore, settings: Settings, own_store: bool
+) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
     """Start the lease sweeper with the app, stop it (and close an own store) at shutdown."""
 
     @asynccontextmanager
-    async def lifespan(app: FastAPI) -> Any:
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         # The API sweeps expired leases too: a dead worker's job shows `queued` again within
         # seconds even while every live worker is busy (or none is running).
         stop = threading.Event()

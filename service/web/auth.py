@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from service.problems import ApiError
+
+if TYPE_CHECKING:
+    from service.web.deps import AppState
+
 from service.store import SCOPE_RANK, SCOPES, call_store, create_api_key, verify_key
 
 __all__ = [
@@ -65,7 +69,7 @@ def _unauthorised(detail: str) -> ApiError:
     return ApiError(401, detail, slug="unauthorized", headers={"WWW-Authenticate": "Bearer"})
 
 
-def authenticate(state: Any, authorization: str | None) -> Principal | None:
+def authenticate(state: AppState, authorization: str | None) -> Principal | None:
     """The principal an ``Authorization`` header (or its absence) stands for; None: refused."""
     if not authorization:
         return Principal(None, frozenset(SCOPES)) if state.settings.allow_anonymous else None
@@ -83,7 +87,7 @@ def authenticate(state: Any, authorization: str | None) -> Principal | None:
     return principal
 
 
-def require(scope: str) -> Callable[..., Any]:
+def require(scope: str) -> Callable[..., Awaitable[Principal]]:
     """A dependency admitting requests whose key (or anonymous access) grants ``scope``."""
 
     # async: FastAPI would run a plain def in the thread pool, a hop per request; a cache hit

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 from fastapi import Header, Query, Request
 from starlette.convertors import Convertor, register_url_convertor
 
 from service.problems import ApiError
+
+if TYPE_CHECKING:
+    from service.web.deps import AppState
 
 __all__ = [
     "PAGE_TOKEN_PATTERN",
@@ -57,8 +60,8 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
     return {c: {"description": _DESCRIPTIONS[c]} for c in sorted({*base, *codes})}
 
 
-def state(request: Request) -> Any:
-    return request.app.state
+def state(request: Request) -> AppState:
+    return request.app.state  # set by create_app; Starlette types it as anything
 
 
 def not_found(what: str, ident: str) -> ApiError:

@@ -18,6 +18,7 @@ from service.jobs.progress import eta_seconds
 from service.jobs.registry import job_kinds, job_request_union
 from service.netguard import WebhookTargetError, check_target, parse_networks
 from service.problems import ApiError
+from service.settings import Settings
 from service.store import FINAL_STATES, IdempotencyClaim, IdempotencyLost, JobRecord, call_store
 from service.views import completed_event_payload, job_etag, job_model
 from service.web.deps import AdminScope, IdempotencyKeyHeader, ReadScope, WriteScope
@@ -109,7 +110,7 @@ def _webhook_problem(msg: str) -> ApiError:
     )
 
 
-async def _check_webhook(url: str | None, settings: Any) -> None:
+async def _check_webhook(url: str | None, settings: Settings) -> None:
     """422 naming ``webhook_url`` unless the target resolves to allowed addresses only."""
     if not url:
         return

@@ -6,7 +6,7 @@ import hashlib
 import time
 import uuid
 from pathlib import Path as FsPath
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from fastapi import (
     APIRouter,
@@ -37,6 +37,9 @@ from service.web.routers.common import (
     resource_page,
     state,
 )
+
+if TYPE_CHECKING:
+    from service.web.deps import AppState
 
 __all__ = ["router"]
 
@@ -178,7 +181,7 @@ def _same_units(stored: dict[str, Any], digest: str, units: str) -> None:
         )
 
 
-def _store_for_background_check(st: Any, data: bytes, body: dict[str, Any]) -> Response:
+def _store_for_background_check(st: AppState, data: bytes, body: dict[str, Any]) -> Response:
     """Store the bytes, create the part as ``checking`` and queue its ``part_validate`` job."""
     try:  # the cheap structural checks still answer at once (truncated STL, empty, ...)
         precheck_part_bytes(data, body["file_type"], st.settings.max_part_faces)
