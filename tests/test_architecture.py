@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -22,9 +23,15 @@ ALLOWED = {
 }
 
 
+@functools.cache
+def _parsed(path: Path) -> ast.Module:
+    """Each file parsed once for all the tests of this module (parsing is most of their time)."""
+    return ast.parse(path.read_text())
+
+
 def _imports(path: Path) -> set[str]:
     out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(_parsed(path)):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             out.add(node.module)
         elif isinstance(node, ast.Import):
@@ -124,7 +131,7 @@ def _face_problem(module: str, names: list[str]) -> str | None:
 
 def _deep_imports(path: Path) -> list[tuple[str, str]]:
     found = []
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(_parsed(path)):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             module, names = node.module, [a.name for a in node.names]
         elif isinstance(node, ast.Import):
@@ -193,7 +200,7 @@ def _builtin_raises(path: Path, root: Path = REPO) -> set[tuple[str, str, str]]:
     """``(file, function, exception)`` of each ``raise`` of a built-in exception, outside
     pydantic validators (functions decorated with a ``*validator``)."""
     rel, out = path.relative_to(root).as_posix(), set()
-    stack: list[tuple[ast.AST, ast.AST | None]] = [(ast.parse(path.read_text()), None)]
+    stack: list[tuple[ast.AST, ast.AST | None]] = [(_parsed(path), None)]
     while stack:
         node, fn = stack.pop()
         for child in ast.iter_child_nodes(node):
@@ -265,10 +272,10 @@ def _any_nodes(annotation: ast.expr | None) -> list[ast.AST]:
     ]
 
 
-def any_in_signatures(source: str) -> list[str]:
+def any_in_signatures(source: str | ast.Module) -> list[str]:
     """``function:parameter`` for each non-JSON ``Any`` in the signatures of ``source``."""
     out = []
-    for fn in ast.walk(ast.parse(source)):
+    for fn in ast.walk(ast.parse(source) if isinstance(source, str) else source):
         if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
             continue
         a = fn.args
@@ -284,7 +291,7 @@ def test_any_in_service_signatures_only_for_json_passthrough() -> None:
     bad = []
     for p in _modules("service"):
         rel = p.relative_to(REPO).as_posix()
-        found = any_in_signatures(p.read_text())
+        found = any_in_signatures(_parsed(p))
         limit = KNOWN_ANY.get(rel, 0)
         if len(found) > limit:
             bad.append(f"{rel}: {len(found)} Any (allowed {limit}): {found}")
