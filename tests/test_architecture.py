@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -22,9 +23,15 @@ ALLOWED = {
 }
 
 
+@functools.cache
+def _parsed(path: Path) -> ast.Module:
+    """Each file parsed once for all the tests of this module (parsing is most of their time)."""
+    return ast.parse(path.read_text())
+
+
 def _imports(path: Path) -> set[str]:
     out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(_parsed(path)):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             out.add(node.module)
         elif isinstance(node, ast.Import):
@@ -71,3 +78,231 @@ def test_the_wing_rule_catches_an_upward_import(tmp_path: Path) -> None:
     mod.write_text("from service.web.app import create_app\n")
     (m,) = _imports(mod)
     assert WINGS.index(_wing(m + ".x")) < WINGS.index(_wing("service.store.sql.x"))
+
+
+# --- package faces -----------------------------------------------------------------------------
+# service reaches planning and thermal through their faces: a package's ``__init__`` (the names
+# in its ``__all__``), ``planning.errors``, and thermal's flat top-level modules (one concept
+# each, named as its public modules in ``thermal/__init__``). Inner modules are private.
+# Deep imports left when this test was written, in files of other areas or past faces that do
+# not export the name yet (or whose face would import trimesh into a light command): each may
+# not spread, and must leave this list once it goes through a face.
+KNOWN_DEEP: dict[str, set[str]] = {
+    "service/cli/calibrate.py": {"planning.calibration.hand_eye"},
+    "service/cli/coverage.py": {"planning.parts.loading"},
+    "service/cli/femu.py": {"thermal.femu.problem"},
+    "service/cli/krl.py": {
+        "planning.export.krl",
+        "planning.export.krl_setups",
+        "planning.export.rsi_program",
+    },
+    "service/jobs/kinds/calibration.py": {"planning.calibration.hand_eye"},
+    "service/jobs/kinds/femu.py": {"thermal.femu.problem"},
+    "service/virtual/demo/design.py": {"thermal.femu.design_robust", "thermal.femu.problem"},
+    "service/virtual/demo/material.py": {"thermal.femu.material", "thermal.femu.problem"},
+    "service/virtual/report/setups.py": {"planning.export.krl_setups"},
+    "service/web/routers/parts.py": {"planning.parts.loading"},
+}
+
+
+def _module_path(module: str) -> Path:
+    return REPO / module.replace(".", "/")
+
+
+def _public_names(package: str) -> set[str]:
+    tree = ast.parse((_module_path(package) / "__init__.py").read_text())
+    for node in tree.body:
+        targets = node.targets if isinstance(node, ast.Assign) else []
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            return set(ast.literal_eval(node.value))  # type: ignore[union-attr]
+    return set()
+
+
+def _face_problem(module: str, names: list[str]) -> str | None:
+    """Why importing ``names`` from ``module`` passes a face, or None when it does not."""
+    parts = module.split(".")
+    if (_module_path(module) / "__init__.py").is_file():
+        hidden = [n for n in names if n not in _public_names(module)]
+        return f"{module} does not export {hidden}" if hidden else None
+    if module == "planning.errors" or (parts[0] == "thermal" and len(parts) == 2):
+        return None
+    return f"{module} is an inner module"
+
+
+def _deep_imports(path: Path) -> list[tuple[str, str]]:
+    found = []
+    for node in ast.walk(_parsed(path)):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            module, names = node.module, [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            found += [(a.name, f"import {a.name}") for a in node.names
+                      if a.name.split(".")[0] in ("planning", "thermal") and "." in a.name]  # fmt: skip
+            continue
+        else:
+            continue
+        if module.split(".")[0] in ("planning", "thermal"):
+            problem = _face_problem(module, names)
+            if problem:
+                found.append((module, problem))
+    return found
+
+
+def test_service_imports_planning_and_thermal_only_through_their_faces() -> None:
+    bad, seen = [], set()
+    for p in _modules("service"):
+        rel = p.relative_to(REPO).as_posix()
+        for module, problem in _deep_imports(p):
+            if module in KNOWN_DEEP.get(rel, set()):
+                seen.add((rel, module))
+            else:
+                bad.append(f"{rel}: {problem}")
+    gone = [f"{r}: {m} (through a face now: drop it from KNOWN_DEEP)"
+            for r, ms in KNOWN_DEEP.items() for m in ms if (r, m) not in seen]  # fmt: skip
+    assert not bad + gone, "\n".join(bad + gone)
+
+
+def test_the_face_rule_catches_an_inner_module_and_an_unexported_name() -> None:
+    assert _face_problem("planning.coverage.plan", ["cell_occluders"]) is not None
+    assert _face_problem("planning.coverage", ["no_such_name"]) is not None
+    assert _face_problem("planning.coverage", ["plan_setups"]) is None
+    assert _face_problem("thermal.laminate", ["paper_cfrp"]) is None
+
+
+# --- the error tree ----------------------------------------------------------------------------
+# Every exception the project raises derives from api_schemas.errors.ThermoplanError, except
+# where a protocol dictates the built-in type: pydantic validators (ValueError), a module's
+# ``__getattr__`` (AttributeError), ``json.dumps``' default hook (TypeError), abstract methods
+# (NotImplementedError). The rest below were there when this test was written, in other areas:
+# each must leave the list when it raises from its tree.
+PROTOCOL_RAISES = {
+    ("api_schemas/__init__.py", "__getattr__", "AttributeError"),
+    ("planning/sequencing/__init__.py", "__getattr__", "AttributeError"),
+    ("service/web/middleware.py", "_canonical_default", "TypeError"),
+    ("service/store/sql_base.py", "_columns", "NotImplementedError"),
+    ("service/store/sql_base.py", "_connect", "NotImplementedError"),
+}
+KNOWN_BUILTIN_RAISES = {
+    # import-time consistency checks of the kind and demo registries (programming errors)
+    ("api_schemas/kinds/__init__.py", "kind_models", "RuntimeError"),
+    ("planning/parts/demo.py", "<module>", "RuntimeError"),
+    ("service/jobs/registry.py", "job_kinds", "RuntimeError"),
+    ("service/partcheck.py", "check_stored_part", "KeyError"),
+    ("service/virtual/demo/material.py", "reference_thermogram", "ValueError"),
+}
+_BUILTIN_ERRORS = {
+    name
+    for name, obj in vars(__import__("builtins")).items()
+    if isinstance(obj, type) and issubclass(obj, BaseException)
+}
+
+
+def _builtin_raises(path: Path, root: Path = REPO) -> set[tuple[str, str, str]]:
+    """``(file, function, exception)`` of each ``raise`` of a built-in exception, outside
+    pydantic validators (functions decorated with a ``*validator``)."""
+    rel, out = path.relative_to(root).as_posix(), set()
+    stack: list[tuple[ast.AST, ast.AST | None]] = [(_parsed(path), None)]
+    while stack:
+        node, fn = stack.pop()
+        for child in ast.iter_child_nodes(node):
+            inner = child if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef) else fn
+            stack.append((child, inner))
+            if not isinstance(child, ast.Raise) or child.exc is None:
+                continue
+            exc = child.exc.func if isinstance(child.exc, ast.Call) else child.exc
+            name = exc.id if isinstance(exc, ast.Name) else ""
+            decorators = getattr(fn, "decorator_list", [])
+            if name in _BUILTIN_ERRORS and not any(
+                "validator" in ast.unparse(d) for d in decorators
+            ):
+                out.add((rel, getattr(fn, "name", "<module>"), name))
+    return out
+
+
+def test_every_raised_error_is_in_the_error_tree() -> None:
+    found = {r for pkg in ALLOWED for p in _modules(pkg) for r in _builtin_raises(p)}
+    allowed = PROTOCOL_RAISES | KNOWN_BUILTIN_RAISES
+    assert not found - allowed, sorted(found - allowed)
+    assert not KNOWN_BUILTIN_RAISES - found, f"fixed: drop {sorted(KNOWN_BUILTIN_RAISES - found)}"
+
+
+def test_the_raise_scan_sees_a_builtin_raise(tmp_path: Path) -> None:
+    mod = tmp_path / "m.py"
+    mod.write_text("def f(x):\n    if x:\n        raise ValueError(x)\n")
+    assert _builtin_raises(mod, tmp_path) == {("m.py", "f", "ValueError")}
+
+
+# --- Any in service signatures -----------------------------------------------------------------
+# ``Any`` in a signature of service/ is allowed only for JSON passed through: the value type of a
+# JSON object (``dict[str, Any]``, ``Mapping[str, Any]``, at any depth), or a parameter named
+# for a JSON document or one of its values (JSON_NAMES). Every other ``Any`` is counted per file
+# below; a count may not grow (type the new code: pydantic models, TypedDicts, Protocols such
+# as service.web.deps.AppState, ``Annotated[Principal, Depends(...)]`` aliases) and must be
+# lowered here when a file gets typed.
+JSON_NAMES = {"body", "value", "obj", "node"}
+KNOWN_ANY: dict[str, int] = {
+    # typer's private copy of click's types (typer._click) is not exported
+    "service/cli/__init__.py": 8,
+    "service/jobs/admission.py": 2,
+    "service/jobs/registry.py": 1,
+    "service/opcua/model.py": 1,
+    "service/opcua/receiver.py": 1,
+    "service/opcua/responses.py": 7,
+    "service/opcua/security.py": 4,
+    "service/opcua/server.py": 15,
+    "service/problems.py": 3,
+    "service/web/openapi.py": 1,  # _walk returns the JSON node it is given
+    "service/web/routers/jobs.py": 1,
+}
+
+
+def _any_nodes(annotation: ast.expr | None) -> list[ast.AST]:
+    """The ``Any`` names in ``annotation`` that are not the value type of a JSON object."""
+    if annotation is None:
+        return []
+    json_values: set[int] = set()
+    for node in ast.walk(annotation):
+        if isinstance(node, ast.Subscript) and ast.unparse(node.value) in ("dict", "Mapping"):
+            key_value = node.slice.elts if isinstance(node.slice, ast.Tuple) else []
+            if len(key_value) == 2 and ast.unparse(key_value[0]) == "str":
+                json_values.add(id(key_value[1]))
+    return [
+        n
+        for n in ast.walk(annotation)
+        if (isinstance(n, ast.Name) and n.id == "Any") and id(n) not in json_values
+    ]
+
+
+def any_in_signatures(source: str | ast.Module) -> list[str]:
+    """``function:parameter`` for each non-JSON ``Any`` in the signatures of ``source``."""
+    out = []
+    for fn in ast.walk(ast.parse(source) if isinstance(source, str) else source):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        a = fn.args
+        params = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
+        for p in params:
+            if p.arg not in JSON_NAMES:
+                out += [f"{fn.name}:{p.arg}"] * len(_any_nodes(p.annotation))
+        out += [f"{fn.name}:return"] * len(_any_nodes(fn.returns))
+    return out
+
+
+def test_any_in_service_signatures_only_for_json_passthrough() -> None:
+    bad = []
+    for p in _modules("service"):
+        rel = p.relative_to(REPO).as_posix()
+        found = any_in_signatures(_parsed(p))
+        limit = KNOWN_ANY.get(rel, 0)
+        if len(found) > limit:
+            bad.append(f"{rel}: {len(found)} Any (allowed {limit}): {found}")
+        elif len(found) < limit:
+            bad.append(f"{rel}: {len(found)} Any now: lower KNOWN_ANY to {len(found)}")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_any_count_tells_json_from_the_rest() -> None:
+    src = (
+        "def f(a: Any, body: Any, c: dict[str, Any], d: list[Mapping[str, Any]],\n"
+        "      e: dict[int, Any], g: Callable[..., Any]) -> tuple[dict[str, Any], Any]: ...\n"
+    )
+    assert sorted(any_in_signatures(src)) == ["f:a", "f:e", "f:g", "f:return"]
