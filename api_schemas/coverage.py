@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.camera import CameraModel
 from api_schemas.common import Frozen, Pose
 from api_schemas.provenance import ProvenanceModel
 from api_schemas.robot import CellSpecModel
+from api_schemas.rules import all_of
 
 __all__ = [
     "CandidateOptionsModel",
@@ -26,8 +27,25 @@ __all__ = [
 ]
 
 
+# kind 'table' takes non-empty angles_rad and values (the validator's rule, for the schema).
+_TABLE_NEEDS_DATA = {
+    "if": {"required": ["kind"], "properties": {"kind": {"const": "table"}}},
+    "then": {
+        "required": ["angles_rad", "values"],
+        "properties": {
+            "angles_rad": {"type": "array", "minItems": 1},
+            "values": {"type": "array", "minItems": 1},
+        },
+    },
+}
+# A tilt away from the normal: [0, pi/2) rad.
+Tilt = Annotated[float, Field(ge=0.0, lt=math.pi / 2)]
+
+
 class EmissivityModelSpec(Frozen):
     """Directional emissivity: the paper's cosine fit, a Fresnel dielectric, or a table."""
+
+    model_config = ConfigDict(json_schema_extra=all_of(_TABLE_NEEDS_DATA))
 
     kind: Literal["cosine_fit", "fresnel", "table"] = Field(
         default="cosine_fit",
@@ -60,7 +78,7 @@ class CandidateOptionsModel(Frozen):
     )
     # Head-on, 20 and 40 deg: for seeing round tubes and into corners, and for reaching views
     # the head-on pose cannot (on the demo frame the mean-emissivity ceiling rises 0.817 -> 0.821).
-    tilts_rad: tuple[float, ...] = Field(
+    tilts_rad: tuple[Tilt, ...] = Field(
         default=(0.0, math.radians(20.0), math.radians(40.0)),
         min_length=1,
         description="Tilts of the view axis away from the surface normal, rad, each in [0, pi/2).",
@@ -90,31 +108,19 @@ class CandidateOptionsModel(Frozen):
     )
     # 0.31-0.65 m at the 0.5 m ideal standoff: inside the 0.30-0.80 m depth band; the near ones
     # bring the far end of the part into the arm's reach, the far ones see past other tubes.
-    refill_standoff_scales: tuple[float, ...] = Field(
+    refill_standoff_scales: tuple[Annotated[float, Field(gt=0.0)], ...] = Field(
         default=(0.62, 0.8, 1.0, 1.3),
         min_length=1,
-        description="Standoffs of the second round as fractions of the ideal standoff.",
+        description="Standoffs of the second round as fractions of the ideal standoff, each > 0.",
     )
     # up to 45 deg: steeper than the first round (faces turned away from the robot are seen
     # obliquely) yet inside the 50 deg incidence limit of the visibility test.
-    refill_tilts_rad: tuple[float, ...] = Field(
+    refill_tilts_rad: tuple[Tilt, ...] = Field(
         default=(0.0, math.radians(25.0), math.radians(45.0)),
         min_length=1,
         description="Tilts of the second round, rad, each in [0, pi/2) (its azimuths: "
         "n_tilt_azimuths; its rolls: rolls_rad).",
     )
-
-    @model_validator(mode="after")
-    def _tilts_in_range(self) -> CandidateOptionsModel:
-        for name in ("tilts_rad", "refill_tilts_rad"):
-            tilts = getattr(self, name)
-            if any(not 0.0 <= t < math.pi / 2 for t in tilts):
-                raise ValueError(f"{name} {list(tilts)}: each must be in [0, pi/2)")
-        if any(s <= 0 for s in self.refill_standoff_scales):
-            raise ValueError(
-                f"refill_standoff_scales {list(self.refill_standoff_scales)}: each must be > 0"
-            )
-        return self
 
 
 class VisibilityOptionsModel(Frozen):

@@ -15,6 +15,7 @@ from pydantic import Field, model_validator
 from api_schemas.common import Frozen, Pose
 from api_schemas.lamp import PAPER_PROTOCOL
 from api_schemas.provenance import ProvenanceModel
+from api_schemas.rules import relation_error
 
 __all__ = [
     "DwellModel",
@@ -119,9 +120,10 @@ class TransitionOptionsModel(Frozen):
     @model_validator(mode="after")
     def _recheck_finer(self) -> TransitionOptionsModel:
         if self.recheck_resolution_m > self.resolution_m:
-            raise ValueError(
+            raise relation_error(
+                "unordered",
                 f"recheck_resolution_m = {self.recheck_resolution_m} must be <= resolution_m = "
-                f"{self.resolution_m}"
+                f"{self.resolution_m}",
             )
         return self
 

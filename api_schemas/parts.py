@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.common import Frozen
+from api_schemas.rules import all_of, exactly_one_of, relation_error
 
 __all__ = [
     "BoxSelectorModel",
@@ -79,7 +80,9 @@ class BoxSelectorModel(Frozen):
     @model_validator(mode="after")
     def _ordered(self) -> BoxSelectorModel:
         if any(lo > hi for lo, hi in zip(self.min_m, self.max_m, strict=True)):
-            raise ValueError(f"box: min_m {self.min_m} must not exceed max_m {self.max_m}")
+            raise relation_error(
+                "unordered", f"box: min_m {self.min_m} must not exceed max_m {self.max_m}"
+            )
         return self
 
 
@@ -87,17 +90,23 @@ class PlaneSelectorModel(Frozen):
     """The faces whose centroid lies on the side of a plane its normal points to."""
 
     point_m: tuple[float, float, float] = Field(description="A point of the plane, m.")
-    normal: tuple[float, float, float] = Field(description="Normal (any length > 0).")
+    # Not (0, 0, 0): JSON Schema compares numbers by value, so 0, 0.0 and -0.0 are all zero.
+    normal: tuple[float, float, float] = Field(
+        description="Normal (any length > 0).",
+        json_schema_extra={"not": {"items": {"const": 0}}},
+    )
 
     @model_validator(mode="after")
     def _nonzero(self) -> PlaneSelectorModel:
-        if sum(c * c for c in self.normal) <= 0.0:
+        if not any(self.normal):
             raise ValueError("plane: normal must not be the zero vector")
         return self
 
 
 class NominalRegionModel(Frozen):
     """One region of the part and its nominal wall; exactly one selector."""
+
+    model_config = ConfigDict(json_schema_extra=all_of(exactly_one_of("label", "box", "plane")))
 
     name: str = Field(min_length=1, max_length=100, description="Region name (a face label).")
     thickness_m: float = Field(gt=0.0, le=0.1, description="Nominal wall, m.")

@@ -7,6 +7,7 @@ from typing import Annotated
 from pydantic import Field, model_validator
 
 from api_schemas.common import Frozen, Pose
+from api_schemas.rules import relation_error
 
 __all__ = [
     "BoxModel",
@@ -169,7 +170,8 @@ class CellSpecModel(Frozen):
             ),
             BoxModel(name="rear_fence", centre_m=(-1.6, 0.0, 1.0), size_m=(0.05, 4.0, 2.0)),
         ),
-        description="Boxes the robot must keep out of (cabinet, fence, ...).",
+        description="Boxes the robot must keep out of (cabinet, fence, ...); every box name "
+        "(table, fixture, keep_out) distinct.",
     )
     # 10 mm covers the tool model's tolerance and the tracking error at planning speeds
     # without closing narrow passages.
@@ -190,5 +192,7 @@ class CellSpecModel(Frozen):
     def _unique_box_names(self) -> CellSpecModel:
         names = [b.name for b in (self.table, self.fixture, *self.keep_out)]
         if len(set(names)) != len(names):
-            raise ValueError(f"box names (table, fixture, keep_out) must be unique, got {names}")
+            raise relation_error(
+                "duplicate_name", f"box names (table, fixture, keep_out) must be unique, got {names}"
+            )
         return self

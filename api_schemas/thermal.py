@@ -8,9 +8,10 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.common import Frozen
+from api_schemas.rules import all_of, exactly_one_of
 from api_schemas.lamp import DEFAULT_BEAM, DEFAULT_LAMP, PAPER_PROTOCOL, LampBeamModel
 
 __all__ = [
@@ -57,7 +58,9 @@ class LayerModel(Frozen):
 
 
 class LaminateModel(Frozen):
-    """The stack: explicit layers, or a named preset."""
+    """The stack: explicit layers, or a named preset (exactly one of them)."""
+
+    model_config = ConfigDict(json_schema_extra=all_of(exactly_one_of("layers", "preset")))
 
     layers: list[LayerModel] | None = Field(
         default=None, min_length=1, description="Layers, front face first."

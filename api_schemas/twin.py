@@ -2,17 +2,37 @@
 
 from __future__ import annotations
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.common import Frozen
 from api_schemas.lamp import LampBeamModel, LampModel
+from api_schemas.rules import all_of
 from api_schemas.thermal import BoundaryModel, ExcitationModel, SamplingModel
 
 __all__ = ["TwinOptionsModel"]
 
+# The twin's excitation: the lamp's beam or none, and no fixed flux (the validator's rule).
+_A_LAMP_BEAM = {
+    "properties": {
+        "excitation": {
+            "properties": {
+                "absorbed_flux_w_m2": {"type": "null"},
+                "footprint": {
+                    "anyOf": [
+                        {"type": "null"},
+                        {"required": ["kind"], "properties": {"kind": {"const": "beam"}}},
+                    ]
+                },
+            }
+        }
+    }
+}
+
 
 class TwinOptionsModel(Frozen):
     """How the twin synthesises a pose's thermogram: the sequence, the losses, the sensor."""
+
+    model_config = ConfigDict(json_schema_extra=all_of(_A_LAMP_BEAM))
 
     excitation: ExcitationModel = Field(
         default_factory=ExcitationModel,

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.camera import CameraModel
 from api_schemas.common import Frozen
 from api_schemas.kinds._base import JobRequestBase
 from api_schemas.robot import ToolConfigModel
+from api_schemas.rules import all_of, at_least_one_of, relation_error
 
 __all__ = [
     "HAND_EYE_METHODS",
@@ -117,15 +118,20 @@ class CameraIntrinsicsModel(Frozen):
 class HandEyePairsModel(Frozen):
     """``PAIRS.json``: robot flange poses (FK) and the target poses seen by the camera."""
 
-    world_from_flange: list[Matrix4] = Field(min_length=3)
-    camera_from_target: list[Matrix4] = Field(min_length=3)
+    world_from_flange: list[Matrix4] = Field(
+        min_length=3, description="Flange poses, one per pair (as many as camera_from_target)."
+    )
+    camera_from_target: list[Matrix4] = Field(
+        min_length=3, description="Target poses, one per pair (as many as world_from_flange)."
+    )
 
     @model_validator(mode="after")
     def _same_length(self) -> HandEyePairsModel:
         if len(self.world_from_flange) != len(self.camera_from_target):
-            raise ValueError(
+            raise relation_error(
+                "length_mismatch",
                 f"world_from_flange ({len(self.world_from_flange)}) and camera_from_target "
-                f"({len(self.camera_from_target)}) must hold the same number of poses"
+                f"({len(self.camera_from_target)}) must hold the same number of poses",
             )
         return self
 
@@ -199,6 +205,10 @@ class CalibrationJobRequest(JobRequestBase):
 
     With ``cell_id`` the result carries the cell's tool with the calibrated camera mount.
     """
+
+    model_config = ConfigDict(
+        json_schema_extra=all_of(at_least_one_of("observations", "pairs"))
+    )
 
     kind: Literal["calibration"]
     observations: TargetObservationsModel | None = None

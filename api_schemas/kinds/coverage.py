@@ -4,17 +4,22 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.coverage import CoverageOptionsModel, CoverageResultModel
 from api_schemas.kinds._base import CalibrationJobId, JobRequestBase
 from api_schemas.parts import PartRef
+from api_schemas.rules import all_of, not_both
 
 __all__ = ["REQUEST", "RESULT", "CoverageJobRequest", "CoverageResultModel"]
 
 
 class CoverageJobRequest(JobRequestBase):
     """`kind = coverage`: choose the camera poses (view planning) for a part in a cell."""
+
+    model_config = ConfigDict(
+        json_schema_extra=all_of(not_both(("calibration_job_id",), ("options", "camera")))
+    )
 
     kind: Literal["coverage"]
     part: PartRef

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.analysis import AnalysisOptionsModel
 from api_schemas.common import Frozen
 from api_schemas.kinds._base import JobRequestBase
+from api_schemas.rules import all_of, relation_error
 from api_schemas.thermal import SimulationSpecModel
 
 __all__ = [
@@ -42,8 +43,30 @@ ParameterName = Literal[
 ]  # fmt: skip
 
 
+_POSITIVE = {"type": "number", "exclusiveMinimum": 0}
+_POSITIVES = {"anyOf": [_POSITIVE, {"type": "array", "items": _POSITIVE, "minItems": 1}]}
+# Which mode takes which parameters and what design needs (the validator's rules, for the
+# schema); that each parameter's low < high and that the fluxes pair up with the targets
+# relate values to each other, which JSON Schema cannot state (descriptions say them).
+_MODE_RULES = {
+    "if": {"required": ["mode"], "properties": {"mode": {"const": "design"}}},
+    "then": {
+        "required": ["target_thickness_m"],
+        "properties": {
+            "parameters": {"propertyNames": {"enum": list(DESIGN_PARAMETER_NAMES)}},
+            "solver": {"not": {"const": "least_squares"}},
+            "target_thickness_m": _POSITIVES,
+            "absorbed_flux_per_watt_w_m2": {"anyOf": [{"type": "null"}, _POSITIVES]},
+        },
+    },
+    "else": {"properties": {"parameters": {"propertyNames": {"enum": list(MATERIAL_PARAMETER_NAMES)}}}},
+}
+
+
 class FemuSpecModel(SimulationSpecModel):
     """A FEMU problem: the simulation around it plus what to optimise and how hard."""
+
+    model_config = ConfigDict(json_schema_extra=all_of(_MODE_RULES))
 
     mode: Literal["design", "material"] = Field(
         description="'design': lamp power, pulse, frame rate (and cooling) so that the pipeline's "
@@ -124,7 +147,9 @@ class FemuSpecModel(SimulationSpecModel):
                     f"parameters: {name!r} is not a {self.mode} parameter; allowed: {list(names)}"
                 )
             if not low < high:
-                raise ValueError(f"parameters.{name}: low must be < high; got [{low}, {high}]")
+                raise relation_error(
+                    "unordered", f"parameters.{name}: low must be < high; got [{low}, {high}]"
+                )
         if self.mode == "design":
             if self.solver == "least_squares":
                 raise ValueError(
@@ -140,10 +165,13 @@ class FemuSpecModel(SimulationSpecModel):
             if flux is not None:
                 n_t = len(targets) if isinstance(targets, list) else 1
                 n_f = len(flux) if isinstance(flux, list) else 1
-                if n_f != n_t or min(flux if isinstance(flux, list) else [flux]) <= 0:
-                    raise ValueError(
-                        "absorbed_flux_per_watt_w_m2: one value > 0 per target_thickness_m "
-                        f"({n_t}); got {flux}"
+                if n_f == 0 or min(flux if isinstance(flux, list) else [flux]) <= 0:
+                    raise ValueError(f"absorbed_flux_per_watt_w_m2: each must be > 0; got {flux}")
+                if n_f != n_t:
+                    raise relation_error(
+                        "length_mismatch",
+                        "absorbed_flux_per_watt_w_m2: one value per target_thickness_m "
+                        f"({n_t}); got {flux}",
                     )
         return self
 

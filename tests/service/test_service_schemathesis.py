@@ -5,7 +5,9 @@ tokens by pattern, webhook URLs exactly, multipart fields without a null branch,
 query parameters refused, discriminator tags required). Kinds of 422 the schema cannot
 foresee are told apart by their problem or error type and allowed for schema-valid
 requests: a file whose *content* is not a mesh or a thermogram, a reference to a part,
-cell, thermogram or job that does not exist, and (for now) the cross-field rules below.
+cell, thermogram or job that does not exist, and the rules between two values below.
+Every other cross-field rule is in the schema (``api_schemas.rules``), so a model
+validator's ``value_error`` on a schema-valid request is a failure here.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 
+from api_schemas.rules import RELATION_ERRORS
 from service.settings import Settings
 from service.web.app import create_app
 from service.web.auth import create_api_key
@@ -52,16 +55,18 @@ pytestmark = pytest.mark.slow
 # 422 problem types (and field-error types) that depend on data, not on the request's form.
 _CONTENT_PROBLEMS = ("/invalid-part", "/invalid-thermogram")
 _REFERENCE_ERRORS = {"not_found", "invalid_reference", "invalid_part"}
-# Cross-field rules of model validators in api_schemas (e.g. a laminate takes exactly one of
-# `layers` or `preset`) are not expressed in their JSON schemas yet; their owners add
-# `oneOf` there. Until then such a 422 (pydantic's `value_error`) is not counted here.
-_CROSS_FIELD_ERRORS = {"value_error"}
 # Rules checked at submit (service.jobs.admission) that a JSON schema cannot state: a timing
 # leg starts where the previous one ends (a relation between neighbouring values; stated
 # in the field's description), and a file path in femu's spec.measured is a CLI-only input.
 # A leg's shape and joint limits are in the schema (api_schemas.kinds.timing), and JSON
 # has no NaN or Infinity to generate: those are not excused.
-_ADMISSION_ERRORS = {"legs_disjoint", "cli_only"}
+# Model-validator rules that relate two values, which JSON Schema (comparing a value only
+# with constants) cannot state; each field's description states it. "unordered": a <= b
+# between fields (camera min <= ideal <= max standoff, recheck <= resolution, a FEMU
+# parameter's low < high, a box's min <= max); "length_mismatch": two arrays as long as
+# each other (hand-eye pairs, FEMU fluxes per target); "duplicate_name": box names unique
+# across table, fixture and keep_out (uniqueItems compares whole items of one array).
+_ADMISSION_ERRORS = {"legs_disjoint", "cli_only", *RELATION_ERRORS}
 
 
 # pydantic's lax mode takes JSON true/false where a number is declared (api_schemas'
@@ -76,7 +81,7 @@ def _undeclarable(response: Any) -> bool:
     if problem["type"].endswith(_CONTENT_PROBLEMS):
         return True
     errors = problem.get("errors") or []
-    allowed = _REFERENCE_ERRORS | _CROSS_FIELD_ERRORS | _ADMISSION_ERRORS
+    allowed = _REFERENCE_ERRORS | _ADMISSION_ERRORS
     return bool(errors) and all(e.get("type") in allowed for e in errors)
 
 
