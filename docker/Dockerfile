@@ -53,7 +53,7 @@ COPY --from=viewer /src/nodeset/node_modules/node-opcua-nodesets/nodesets/opc.ua
      /src/nodeset/node_modules/node-opcua-nodesets/LICENSE ./nodeset/
 ENV THERMOPLAN_OPCUA_NODESET=/app/nodeset/opc.ua.isa95-jobcontrol.nodeset2.xml
 RUN pip install --no-deps . \
-    && python -c "import service.web.app, service.jobs.worker, service.web.viewer.router as v; assert v.BUNDLE.is_file()" \
+    && python -P -c "import service.web.app, service.jobs.worker, service.web.viewer.router as v; assert v.BUNDLE.is_file()" \
     && test -s "$THERMOPLAN_OPCUA_NODESET"
 
 # Unprivileged user; uploads, artifacts (and the SQLite file when no DATABASE_URL) in /data,
