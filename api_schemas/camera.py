@@ -31,7 +31,8 @@ class CameraModel(Frozen):
         default=12e-3, gt=0, description="Lens focal length in metres (paper's lens)."
     )
     # Below ~0.3 m the lamp and tool crowd the part and the 12 mm lens is out of focus.
-    min_standoff_m: FiniteFloat = Field(default=0.30, gt=0, description="Nearest usable depth (m), <= ideal_standoff_m."
+    min_standoff_m: FiniteFloat = Field(
+        default=0.30, gt=0, description="Nearest usable depth (m), <= ideal_standoff_m."
     )
     # Beyond ~0.8 m the pixel footprint exceeds ~1.1 mm and the lamp irradiance has fallen to
     # a third of its value at the ideal standoff.
@@ -41,7 +42,9 @@ class CameraModel(Frozen):
     # The 0.44 x 0.36 m field of view at 0.5 m spans a whole frame tube section, with a
     # 0.71 mm pixel footprint.
     ideal_standoff_m: FiniteFloat = Field(
-        default=0.50, gt=0, description="Standoff of the candidate views (m), in [min_standoff_m, max_standoff_m]."
+        default=0.50,
+        gt=0,
+        description="Standoff of the candidate views (m), in [min_standoff_m, max_standoff_m].",
     )
     # 1.5 mm keeps a ~3 x 3 px averaging kernel below the 5 mm mesh element and typical
     # defect sizes.
@@ -69,6 +72,6 @@ class CameraModel(Frozen):
             raise relation_error(
                 "unordered",
                 "standoffs must satisfy min_standoff_m <= ideal_standoff_m <= max_standoff_m, "
-                f"got {self.min_standoff_m}, {self.ideal_standoff_m}, {self.max_standoff_m}"
+                f"got {self.min_standoff_m}, {self.ideal_standoff_m}, {self.max_standoff_m}",
             )
         return self

@@ -193,6 +193,7 @@ class CellSpecModel(Frozen):
         names = [b.name for b in (self.table, self.fixture, *self.keep_out)]
         if len(set(names)) != len(names):
             raise relation_error(
-                "duplicate_name", f"box names (table, fixture, keep_out) must be unique, got {names}"
+                "duplicate_name",
+                f"box names (table, fixture, keep_out) must be unique, got {names}",
             )
         return self

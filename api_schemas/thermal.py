@@ -11,8 +11,8 @@ from typing import Annotated, Literal
 from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.common import Frozen
-from api_schemas.rules import all_of, exactly_one_of
 from api_schemas.lamp import DEFAULT_BEAM, DEFAULT_LAMP, PAPER_PROTOCOL, LampBeamModel
+from api_schemas.rules import all_of, exactly_one_of
 
 __all__ = [
     "BoundaryModel",

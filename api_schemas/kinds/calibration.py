@@ -206,9 +206,7 @@ class CalibrationJobRequest(JobRequestBase):
     With ``cell_id`` the result carries the cell's tool with the calibrated camera mount.
     """
 
-    model_config = ConfigDict(
-        json_schema_extra=all_of(at_least_one_of("observations", "pairs"))
-    )
+    model_config = ConfigDict(json_schema_extra=all_of(at_least_one_of("observations", "pairs")))
 
     kind: Literal["calibration"]
     observations: TargetObservationsModel | None = None

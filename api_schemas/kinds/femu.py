@@ -59,7 +59,9 @@ _MODE_RULES = {
             "absorbed_flux_per_watt_w_m2": {"anyOf": [{"type": "null"}, _POSITIVES]},
         },
     },
-    "else": {"properties": {"parameters": {"propertyNames": {"enum": list(MATERIAL_PARAMETER_NAMES)}}}},
+    "else": {
+        "properties": {"parameters": {"propertyNames": {"enum": list(MATERIAL_PARAMETER_NAMES)}}}
+    },
 }
 
 

@@ -18,7 +18,9 @@ class InspectionJobRequest(JobRequestBase):
     """`kind = inspection`: coverage, sequencing, motion and timing chained."""
 
     model_config = ConfigDict(
-        json_schema_extra=all_of(not_both(("calibration_job_id",), ("options", "coverage", "camera")))
+        json_schema_extra=all_of(
+            not_both(("calibration_job_id",), ("options", "coverage", "camera"))
+        )
     )
 
     kind: Literal["inspection"]

@@ -22,15 +22,15 @@ from jsonschema import Draft202012Validator
 from pydantic import BaseModel, ValidationError
 
 import api_schemas
+from api_schemas.camera import CameraModel
 from api_schemas.coverage import CandidateOptionsModel, EmissivityModelSpec
 from api_schemas.kinds.calibration import CalibrationJobRequest, HandEyePairsModel
 from api_schemas.kinds.coverage import CoverageJobRequest
 from api_schemas.kinds.femu import FemuSpecModel
 from api_schemas.kinds.inspection import InspectionJobRequest
+from api_schemas.motion import TransitionOptionsModel
 from api_schemas.parts import BoxSelectorModel, NominalRegionModel, PlaneSelectorModel
 from api_schemas.robot import CellSpecModel
-from api_schemas.camera import CameraModel
-from api_schemas.motion import TransitionOptionsModel
 from api_schemas.rules import RELATION_ERRORS
 from api_schemas.thermal import LaminateModel
 from api_schemas.twin import TwinOptionsModel
@@ -199,9 +199,7 @@ def _schema_errors(model: type[BaseModel], body: dict[str, Any]) -> list[str]:
     return [e.message for e in _schema_validator(model).iter_errors(body)]
 
 
-@pytest.mark.parametrize(
-    ("model", "good", "bad"), STATED, ids=[m.__name__ for m, _, _ in STATED]
-)
+@pytest.mark.parametrize(("model", "good", "bad"), STATED, ids=[m.__name__ for m, _, _ in STATED])
 def test_a_stated_rule_is_judged_alike_by_the_validator_and_the_schema(
     model: type[BaseModel], good: list[dict[str, Any]], bad: list[dict[str, Any]]
 ) -> None:

@@ -311,7 +311,9 @@ def test_the_python_lock_pins_every_runtime_dependency_inside_its_range() -> Non
     assert len(pins) == len(lock), "every line of the lock is a name==version pin"
     project = tomllib.loads((DOCKER.parent / "pyproject.toml").read_text())["project"]
     extras = project["optional-dependencies"]
-    wanted = [Requirement(r) for r in [*project["dependencies"], *extras["postgres"], *extras["dask"]]]
+    wanted = [
+        Requirement(r) for r in [*project["dependencies"], *extras["postgres"], *extras["dask"]]
+    ]
     env = {"python_version": "3.11", "python_full_version": "3.11.9", "sys_platform": "linux",
            "platform_system": "Linux", "platform_machine": "x86_64", "os_name": "posix",
            "implementation_name": "cpython", "platform_python_implementation": "CPython"}  # fmt: skip
