@@ -8,6 +8,8 @@ and from 20 % on its ETA is within a factor of 2 of the time the job really took
 
 from __future__ import annotations
 
+import os
+import statistics
 import threading
 import time
 from typing import Any
@@ -148,8 +150,16 @@ QUICK_INSPECTION = {
 # The worker writes progress every min(lease_s / 3, 0.5) s and a poll sees it up to one
 # poll interval later: an ETA can be that much behind the job whatever its model.
 _POLL_S = 0.1
-_FACTOR = 4.0
 _STALE_S = 0.5 + _POLL_S
+# INSPECTION_QUICK was measured at load ~18 on 2 cores. On runs like that one (load >= 9,
+# i.e. >= 4.5 per core) the ETA holds within issue 24's factor of 2 (replays of three runs
+# at load 19: 0.73-1.64). On a quieter machine the stages' shares shift (a quiet run was up
+# to 2.6x off, not met): there the guard is a factor of 4.
+_TABLE_LOAD_PER_CORE = 18 / 2
+
+
+def _factor(load: float) -> float:
+    return 2.0 if load / (os.cpu_count() or 1) >= _TABLE_LOAD_PER_CORE / 2 else 4.0
 
 
 @pytest.mark.slow
@@ -159,10 +169,11 @@ def test_a_real_inspection_job_progresses_evenly(client: Any, app: Any, settings
     jid = r.json()["id"]
     worker = threading.Thread(target=Worker(app.state.store, settings, "w").run_once)
     worker.start()
-    polls, deadline = [], time.monotonic() + 600
+    polls, loads, deadline = [], [], time.monotonic() + 600
     while True:
         job = client.get(f"/v1/jobs/{jid}").json()
         polls.append((time.time(), job))
+        loads.append(os.getloadavg()[0])
         if job["done"]:
             break
         assert worker.is_alive() and time.monotonic() < deadline, job
@@ -176,16 +187,16 @@ def test_a_real_inspection_job_progresses_evenly(client: Any, app: Any, settings
     late = [(t, j) for t, j in running if j["progress"]["fraction"] >= 0.2]
     # on a quiet machine the job takes ~6 s, most of it before 20 % (the cell): >= 5 polls
     assert len(late) >= 5, f"only {len(late)} polls after 20 %: {fractions}"
+    load = statistics.median(loads)
+    factor = _factor(load)
     ratios = []
     for t, j in late:
         truth, eta = end - t, j["eta_s"]
         assert eta is not None
-        # issue 24's target is a factor of 2; the stage table was measured at load ~18 and
-        # a quiet machine's quick job (5 s) shifts the shares to up to 2.6x (not met): the
-        # guard here is a factor of 4
         ratio = (eta + _STALE_S) / (truth + _STALE_S)
-        ok = 1 / _FACTOR <= ratio <= _FACTOR
-        assert ok, (round(t - job["started_at"], 2), j["progress"], eta, round(truth, 2))
+        ok = 1 / factor <= ratio <= factor
+        assert ok, (f"ETA/truth {ratio:.2f} outside {factor}x at load {load:.1f}",
+                    round(t - job["started_at"], 2), j["progress"], eta, round(truth, 2))  # fmt: skip
         ratios.append(ratio)
-    print(f"{len(late)} polls after 20 % of {end - job['started_at']:.1f} s: ETA / truth "
-          f"{min(ratios):.2f} .. {max(ratios):.2f}")  # fmt: skip
+    print(f"{len(late)} polls after 20 % of {end - job['started_at']:.1f} s at load {load:.1f}: "
+          f"ETA / truth {min(ratios):.2f} .. {max(ratios):.2f} (held to {factor}x)")  # fmt: skip
