@@ -44,6 +44,7 @@ from service.robot.execution import (
 from service.robot.ipoc import IpocClock, IpocMismatch
 from service.robot.limits_check import check_samples, cycle_grid
 from service.robot.pacing import PathPacer
+from service.robot.plan_sampler import PlanSampler
 from service.robot.rsi_xml import MalformedPacket, RobPacket, format_sen, parse_rob
 
 __all__ = ["WARN_GAP_CYCLES", "RsiStreamer", "stale_timeout_s"]
@@ -89,6 +90,7 @@ class RsiStreamer:
         self.options, self.limits, self.adapter = options, limits, adapter
         self.dt = options.cycle_ms / 1000.0
         self.stale_timeout_s = stale_timeout_s(options)
+        self._trajectory = trajectory
         self._plan_grid = cycle_grid(trajectory, self.dt)
         check_samples(self._plan_grid, limits, self.dt, options.limit_tolerance)
         self._triggers = triggers
@@ -117,7 +119,7 @@ class RsiStreamer:
                 f"the controller reports {np.round(np.degrees(q_ctrl), 3).tolist()} deg, "
                 "outside the joint limits; nothing was streamed"
             )
-        grid, shift = self._plan_grid, 0
+        grid, shift, move = self._plan_grid, 0, None
         gap = float(np.max(np.abs(q_ctrl - grid[0])))
         if gap > 1e-6:
             if gap > self.options.max_approach_rad:
@@ -137,7 +139,8 @@ class RsiStreamer:
         self._grid, self._shift = grid, shift
         self._last = len(grid) - 1
         self._build_schedule()
-        self._pacer = PathPacer(grid, self.limits, self.dt, self.options.limit_tolerance)
+        sampler = PlanSampler(self._trajectory, self.dt, move, shift)
+        self._pacer = PathPacer(grid, self.limits, self.dt, self.options.limit_tolerance, sampler)
         self._recent = np.tile(q_ctrl, (self.options.following_lag_cycles, 1))
         self._recent_i = 0
         self._t0 = t_recv

@@ -151,7 +151,8 @@ def test_both_commands_survive_a_30_packet_burst_at_12_ms(plan_json: Path, tmp_p
     )  # fmt: skip
     sim = subprocess.run(
         [sys.executable, "-m", "service.cli", "rsi-sim", "--target", f"127.0.0.1:{port}",
-         "--cycle-ms", "12", "--ipoc-step", "1", "--drop", "30@150", "--max-seconds", "100"],
+         "--cycle-ms", "12", "--ipoc-step", "1", "--drop", "30@150", "--max-seconds", "100",
+         "--log", str(tmp_path / "sim.csv")],
         capture_output=True, text=True, timeout=150,
     )  # fmt: skip
     out, err = server.communicate(timeout=60)
@@ -161,6 +162,16 @@ def test_both_commands_survive_a_30_packet_burst_at_12_ms(plan_json: Path, tmp_p
     assert summary["completed"] and summary["ipoc_step"] == 1
     assert summary["paused_cycles"] >= 30
     assert "held its set point for 30 cycles" in err  # said on stderr as it happened
+    # the controller's set points by finite differences (a held cycle, the burst's or an
+    # unprovoked late answer under load, is the controller's own HOLDON: the differences
+    # straddling it are left out, as in tests/service/test_robot_rosi_peer.py)
+    c = np.loadtxt(tmp_path / "sim.csv", delimiter=",", skiprows=1)
+    q, ok, dt = c[:, 1:7], c[:, 8] == 0, 0.012
+    assert np.all(np.abs(np.diff(q, axis=0)) <= LIM.velocity * dt * (1 + 1e-9))
+    d2 = np.abs(np.diff(q, n=2, axis=0))[ok[2:]]
+    assert np.all(d2 <= 1.05 * LIM.acceleration * dt**2)
+    d3 = np.abs(np.diff(q, n=3, axis=0))[ok[3:] & ok[2:-1]]
+    assert np.all(d3 <= 1.05 * LIM.jerk * dt**3)
 
 
 runner = CliRunner()

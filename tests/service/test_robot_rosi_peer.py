@@ -114,6 +114,17 @@ def limits_on_the_controller(peer: RosiPeer, dt: float) -> tuple[float, float]:
     return float(step), float(d2.max())
 
 
+def jerk_on_the_controller(peer: RosiPeer, dt: float) -> float:
+    """Largest third difference of the set points / (jerk limit x dt^3), over the cycles
+    whose set point and the one before came from answers. A held cycle is the controller's
+    own velocity step (HOLDON: nothing sent can undo it); the two differences that straddle
+    it are left out, every later one counts: the restart must begin as from rest."""
+    q = np.radians(np.array(peer.sps))
+    ok = np.array(peer.applied)
+    d3 = np.abs(np.diff(q, n=3, axis=0))[ok[3:] & ok[2:-1]] / (LIM.jerk * dt**3)
+    return float(d3.max())
+
+
 def _streamer(cycle_ms: int, **kw: object) -> RsiStreamer:
     return RsiStreamer(TRAJ, TRIG, LIM, RsiOptionsModel(cycle_ms=cycle_ms, **kw))  # type: ignore[arg-type]
 
@@ -131,6 +142,7 @@ def test_the_ros_i_peer_runs_the_plan_to_completion(cycle_ms: int) -> None:
     assert np.abs(peer.sp - np.degrees(END)).max() < 1e-5  # final joint error, deg
     step, d2 = limits_on_the_controller(peer, dt)
     assert step <= 1 + 1e-9 and d2 <= 1.05
+    assert jerk_on_the_controller(peer, dt) <= 1.05
     assert set(report.viewpoint_errors_rad) == {0, 1}
     assert max(report.viewpoint_errors_rad.values()) < np.radians(1e-4)
     assert sum(a.count(b"<Finished>1</Finished>") for a in peer.answers) >= 1
@@ -145,10 +157,11 @@ def test_faults_degrade_smoothly_and_complete(cycle_ms: int, fault: str) -> None
     nominal = round(TRAJ.duration_s / dt)
     if fault == "burst 30":
         hit = set(range(nominal // 3, nominal // 3 + 30))  # mid-move (first leg)
-    else:
+    else:  # over the first leg's fast motion (each restart is slow: keeps the test short)
         share = 0.01 if "1 %" in fault else 0.10
-        hit = {int(k) for k in np.flatnonzero(rng.random(40 * nominal) < share) if k > 10}
-        hit |= {int(k) for k in rng.choice(np.arange(10, nominal), 3, replace=False)}
+        span = np.arange(nominal // 8, nominal // 2)
+        hit = {int(k) for k in span[rng.random(len(span)) < share]}
+        hit |= {int(k) for k in rng.choice(span, 3, replace=False)}
     drop, late = (hit, set()) if fault.startswith(("loss", "burst")) else (set(), hit)
     streamer, peer = _streamer(cycle_ms), RosiPeer(START)
     drive(streamer, peer, dt, drop=drop, late=late)
@@ -159,6 +172,7 @@ def test_faults_degrade_smoothly_and_complete(cycle_ms: int, fault: str) -> None
     step, d2 = limits_on_the_controller(peer, dt)
     assert step <= 1 + 1e-9, fault
     assert d2 <= 1.05, fault
+    assert jerk_on_the_controller(peer, dt) <= 1.05, fault
     assert np.abs(peer.sp - np.degrees(END)).max() < 1e-5
     assert max(report.viewpoint_errors_rad.values()) < np.radians(1e-4)
     if fault == "burst 30":

@@ -12,6 +12,7 @@ from planning.timing import Trajectory, time_parameterise
 from service.errors import RobotAdapterError
 from service.robot.execution import ExecutionEvent, ExecutionStopped, Triggers
 from service.robot.plan_io import SampledTrajectory, triggers_for
+from service.robot.plan_sampler import PlanSampler
 from service.robot.rsi_xml import format_rob, parse_sen
 from service.robot.sim import SimAdapter, SimScenario
 from service.robot.streamer import RsiStreamer
@@ -119,12 +120,10 @@ def test_missing_and_late_packets_resume_along_the_path_without_a_jump(
     ctrl = adapter.controller
     assert ctrl is not None and ctrl.late == faults and ctrl.limited == 0
     _controller_side_ok(ctrl, 12)
-    # every command lies on the planned path: the polyline through the plan's cycle samples
+    # every command is the plan's own position at the (re-timed) plan time it was sent for
+    # (within the plan sampler's third-order expansion from a quarter-cycle grid)
     a = report.log.array()  # type: ignore[attr-defined]
-    grid_t = np.arange(int(np.ceil(TRAJ.duration_s / 0.012 - 1e-9)) + 1) * 0.012
-    samples = TRAJ.evaluate(grid_t)[0]
-    on_path = np.column_stack([np.interp(a[:, 4], grid_t, samples[:, j]) for j in range(6)])
-    np.testing.assert_allclose(a[:, 8:14], on_path, atol=1e-9)
+    np.testing.assert_allclose(a[:, 8:14], TRAJ.evaluate(a[:, 4])[0], atol=1e-7)
     assert max(report.viewpoint_errors_rad.values()) < np.radians(0.01)  # type: ignore[attr-defined]
 
 
@@ -238,3 +237,22 @@ def test_events_arrive_in_plan_order() -> None:
     for e, w in zip(cap, TRIG.windows, strict=True):
         assert abs(e.plan_time_s - w.capture_start_s) <= 0.012
         assert np.max(np.abs(np.array(e.q_rad) - w.q_rad)) < np.radians(0.01)
+
+
+def test_the_plan_sampler_gives_the_trajectory_at_fractional_cycles() -> None:
+    """Against the trajectory's own evaluation (approach move, then the plan): within the
+    stated third-order bound, |jerk step| x (cycle / 8)^3 / 6 per jerk switch."""
+    dt = 0.004
+    start = TRAJ.evaluate(np.zeros(1))[0][0]
+    move = time_parameterise(np.array([start + 0.01, start]), LIM)
+    shift = int(np.ceil(move.duration_s / dt - 1e-9))
+    sampler = PlanSampler(TRAJ, dt, move, shift)
+    s = np.random.default_rng(5).uniform(0, shift + TRAJ.duration_s / dt, 3000)
+    got = np.array([sampler.at(x) for x in s])
+    t = (s - shift) * dt
+    want = np.where((s < shift)[:, None], move.evaluate(s * dt)[0], TRAJ.evaluate(t)[0])
+    bound = 2 * 2 * LIM.jerk * (dt / 8) ** 3 / 6  # two switches may share a cycle
+    assert np.all(np.abs(got - want) <= bound + 1e-12)
+    k = np.arange(shift, shift + 50)
+    exact = np.array([sampler.at(float(x)) for x in k])
+    np.testing.assert_array_equal(exact, TRAJ.evaluate((k - shift) * dt)[0])
