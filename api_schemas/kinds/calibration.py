@@ -17,6 +17,7 @@ from api_schemas.kinds._base import JobRequestBase
 from api_schemas.robot import ToolConfigModel
 
 __all__ = [
+    "HAND_EYE_FRAMES",
     "HAND_EYE_METHODS",
     "REQUEST",
     "RESULT",
@@ -32,6 +33,7 @@ __all__ = [
     "HandEyeSolverModel",
     "KukaFrameModel",
     "Matrix4",
+    "PoseFrame",
     "TargetObservationsModel",
 ]
 
@@ -114,11 +116,26 @@ class CameraIntrinsicsModel(Frozen):
     )
 
 
+PoseFrame = Literal["kuka_flange", "link6"]
+
+
 class HandEyePairsModel(Frozen):
-    """``PAIRS.json``: robot flange poses (FK) and the target poses seen by the camera."""
+    """``PAIRS.json``: robot flange poses and the target poses seen by the camera.
+
+    The robot poses are those the controller reports: ``$FLANGE`` (= ROS-I ``tool0``, z out
+    of the flange) in the robot's base frame, as 4 x 4 matrices in metres (``pose_frame =
+    "kuka_flange"``, the default); ``"link6"`` takes them in the project's flange frame (URDF
+    link 6, x out of the flange: ``planning.robot`` forward kinematics) instead.
+    """
 
     world_from_flange: list[Matrix4] = Field(min_length=3)
     camera_from_target: list[Matrix4] = Field(min_length=3)
+    pose_frame: PoseFrame = Field(
+        default="kuka_flange",
+        description="Frame of the world_from_flange poses: 'kuka_flange' = KUKA $FLANGE / ROS-I "
+        "tool0 (link 6 rotated +90 deg about y, z out of the flange), as the controller reports "
+        "them; 'link6' = the project's flange frame (URDF link 6, x out of the flange).",
+    )
 
     @model_validator(mode="after")
     def _same_length(self) -> HandEyePairsModel:
@@ -173,13 +190,28 @@ class KukaFrameModel(Frozen):
     c_deg: float
 
 
+HAND_EYE_FRAMES = (
+    "kuka_flange_from_camera and kuka_tool: the camera in KUKA $FLANGE (= ROS-I tool0: link 6 "
+    "rotated +90 deg about y, z out of the flange), the controller's convention; "
+    "flange_from_camera: the same mount in the project's flange frame (URDF link 6, x out of "
+    "the flange); world_from_target: in the frame the robot poses were given in (the robot "
+    "base); matrices in metres"
+)
+
+
 class HandEyeResultModel(Frozen):
     """``X.json``: the camera mount, the target in the world, and the residuals.
 
-    ``flange_from_camera`` is in the project's flange frame (link 6: x out of the flange);
-    ``kuka_tool`` is the same mount in the controller's convention, ready for ``$TOOL``.
+    ``kuka_flange_from_camera`` / ``kuka_tool`` give the mount in the controller's convention
+    (``$FLANGE``, ready for ``$TOOL``); ``flange_from_camera`` is the same mount in the
+    project's flange frame (link 6: x out of the flange), as the tool model takes it.
     """
 
+    frames: str = Field(default=HAND_EYE_FRAMES, description="The frames of the poses below.")
+    kuka_flange_from_camera: Matrix4 | None = Field(
+        default=None,
+        description="The camera mount in KUKA $FLANGE (= ROS-I tool0), 4 x 4, metres.",
+    )
     flange_from_camera: Matrix4
     kuka_tool: KukaFrameModel | None = Field(
         default=None,

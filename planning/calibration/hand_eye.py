@@ -7,6 +7,12 @@ move, so the spread of these poses is the residual of a mount. OpenCV's closed f
 Park, Horaud, Andreff, Daniilidis) each give a mount; the one with the smallest score
 (translation RMS + ``length_scale_m`` x rotation RMS) is kept, then optionally refined by joint
 least squares over the mount and the target pose, kept only when the score drops.
+
+Frames at the edge: the robot poses a user brings come from the controller, so
+``PAIRS.json`` reads them as KUKA ``$FLANGE`` (= ROS-I ``tool0``) poses unless it says
+``pose_frame = "link6"``; they are converted to the project's flange frame (link 6) here, and
+the result gives the mount both in ``$FLANGE`` (matrix and KRL FRAME, for ``$TOOL``) and in
+link 6 (for the tool model).
 """
 
 from __future__ import annotations
@@ -23,11 +29,18 @@ from api_schemas.kinds.calibration import (
     HandEyeResultModel,
     HandEyeSolverModel,
     KukaFrameModel,
+    PoseFrame,
 )
 from planning.calibration.errors import CalibrationError
-from planning.export.krl_frames import kuka_frame
+from planning.export.krl_frames import LINK6_FROM_FLANGE, kuka_frame
 
-__all__ = ["calibrate_hand_eye", "hand_eye_residuals", "mean_pose", "pairs_from_model"]
+__all__ = [
+    "calibrate_hand_eye",
+    "hand_eye_residuals",
+    "link6_poses",
+    "mean_pose",
+    "pairs_from_model",
+]
 
 _CV_METHODS = {
     "tsai": "CALIB_HAND_EYE_TSAI",
@@ -51,14 +64,27 @@ def _rigid(T: np.ndarray, what: str) -> np.ndarray:
     return out
 
 
+def link6_poses(world_from_flange: np.ndarray, pose_frame: PoseFrame) -> np.ndarray:
+    """(n, 4, 4) world_from_link6 from flange poses in ``pose_frame``: KUKA ``$FLANGE`` poses
+    (``"kuka_flange"``) are ``world_from_link6 @ LINK6_FROM_FLANGE``."""
+    wf = np.asarray(world_from_flange, dtype=np.float64)
+    if pose_frame == "link6":
+        return wf
+    if pose_frame == "kuka_flange":
+        return wf @ np.linalg.inv(LINK6_FROM_FLANGE)
+    raise CalibrationError(f"pose_frame: expected 'kuka_flange' or 'link6', got {pose_frame!r}")
+
+
 def pairs_from_model(model: HandEyePairsModel) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 4, 4) world_from_flange and camera_from_target arrays from ``PAIRS.json``."""
+    """(n, 4, 4) world_from_link6 (converted from ``model.pose_frame``) and
+    camera_from_target arrays from ``PAIRS.json``."""
     wf = np.stack(
         [
             _rigid(np.array(T), f"world_from_flange[{k}]")
             for k, T in enumerate(model.world_from_flange)
         ]
     )
+    wf = link6_poses(wf, model.pose_frame)
     ct = np.stack(
         [
             _rigid(np.array(T), f"camera_from_target[{k}]")
@@ -185,7 +211,9 @@ def calibrate_hand_eye(
 
     Parameters
     ----------
-    world_from_flange : (n, 4, 4) float64 flange poses (robot FK), m.
+    world_from_flange : (n, 4, 4) float64 flange poses in the project's flange frame (link 6,
+        robot FK), m; controller ($FLANGE) poses go through ``link6_poses`` first
+        (``pairs_from_model`` does it for ``PAIRS.json``).
     camera_from_target : (n, 4, 4) float64 target poses seen by the camera, m.
     options : solvers to compare, refinement, the rotation-to-length scale of the score.
 
@@ -226,6 +254,7 @@ def calibrate_hand_eye(
     chosen = next(s for s in solvers if s.method == method)
     x, y, z, a, b, c = kuka_frame(X)
     return HandEyeResultModel(
+        kuka_flange_from_camera=(np.linalg.inv(LINK6_FROM_FLANGE) @ X).tolist(),
         flange_from_camera=X.tolist(),
         kuka_tool=KukaFrameModel(x_mm=x, y_mm=y, z_mm=z, a_deg=a, b_deg=b, c_deg=c),
         world_from_target=wt.tolist(),

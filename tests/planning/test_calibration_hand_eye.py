@@ -81,6 +81,7 @@ def test_pairs_json_round_trip_and_tool_update(robot, mount) -> None:
     model = HandEyePairsModel(
         world_from_flange=[T.tolist() for T in d.world_from_flange],
         camera_from_target=[T.tolist() for T in d.camera_from_target],
+        pose_frame="link6",
     )
     wf, ct = pairs_from_model(HandEyePairsModel.model_validate_json(model.model_dump_json()))
     np.testing.assert_allclose(wf, d.world_from_flange, atol=1e-12)
@@ -116,3 +117,46 @@ def test_degenerate_motion_and_bad_input_are_refused(robot, mount) -> None:
         HandEyePairsModel(
             world_from_flange=[np.eye(4).tolist()] * 3, camera_from_target=[np.eye(4).tolist()] * 4
         )
+
+
+def _tool0() -> np.ndarray:
+    """ROS-I's tool0 in link 6, rebuilt from its URDF joint (rpy = 0, pi/2, 0) with scipy,
+    not from the project's constant."""
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", [0.0, 90.0, 0.0], degrees=True).as_matrix()
+    return T
+
+
+def test_controller_flange_poses_are_read_as_flange_and_the_mount_comes_back_in_it(
+    robot, mount
+) -> None:
+    """PAIRS.json with the poses the controller reports ($FLANGE = tool0, the default frame):
+    the mount comes out in $FLANGE (matrix and KRL FRAME) and, converted, in link 6."""
+    d = synthetic_hand_eye_pairs(
+        robot, mount, 8, noise_m=0.0, noise_rad=0.0, flange_noise_m=0.0, flange_noise_rad=0.0
+    )
+    tool0 = _tool0()
+    flange_poses = [T @ tool0 for T in d.world_from_flange]  # what the KUKA reports
+    model = HandEyePairsModel(
+        world_from_flange=[T.tolist() for T in flange_poses],
+        camera_from_target=[T.tolist() for T in d.camera_from_target],
+    )
+    assert model.pose_frame == "kuka_flange"
+    wf, ct = pairs_from_model(model)
+    np.testing.assert_allclose(wf, d.world_from_flange, atol=1e-12)
+    res = calibrate_hand_eye(wf, ct)
+    want = np.linalg.inv(tool0) @ mount  # the camera seen from $FLANGE
+    dt, dr = _errors(np.array(res.kuka_flange_from_camera), want)
+    assert dt < 1e-6 and dr < 1e-6
+    dt, dr = _errors(np.array(res.flange_from_camera), mount)
+    assert dt < 1e-6 and dr < 1e-6
+    k = res.kuka_tool
+    assert k is not None
+    np.testing.assert_allclose([k.x_mm, k.y_mm, k.z_mm], want[:3, 3] * 1000, atol=1e-3)
+    zyx = Rotation.from_matrix(want[:3, :3]).as_euler("ZYX", degrees=True)  # KUKA A, B, C
+    np.testing.assert_allclose([k.a_deg, k.b_deg, k.c_deg], zyx, atol=1e-4)
+    assert "$FLANGE" in res.frames and "link 6" in res.frames
+    # the same numbers read as link-6 poses give another mount: the frame is not a no-op
+    wrong = pairs_from_model(model.model_copy(update={"pose_frame": "link6"}))[0]
+    off = calibrate_hand_eye(wrong, ct, HandEyeOptionsModel(methods=["park"], refine=False))
+    assert _errors(np.array(off.flange_from_camera), mount)[1] > 0.5

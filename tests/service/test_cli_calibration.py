@@ -27,6 +27,7 @@ def test_hand_eye_cli_writes_x_json(tmp_path: Path) -> None:
             {
                 "world_from_flange": [T.tolist() for T in d.world_from_flange],
                 "camera_from_target": [T.tolist() for T in d.camera_from_target],
+                "pose_frame": "link6",  # (forward kinematics, not the controller's $FLANGE)
             }
         )
     )

@@ -38,6 +38,7 @@ def test_hand_eye_job_calibrates_the_cell_tool(client: Any, run_jobs: Any) -> No
             "pairs": {
                 "world_from_flange": [T.tolist() for T in d.world_from_flange],
                 "camera_from_target": [T.tolist() for T in d.camera_from_target],
+                "pose_frame": "link6",  # (forward kinematics, not the controller's $FLANGE)
             },
         },
     )
@@ -160,6 +161,7 @@ def test_a_coverage_job_in_a_calibrated_cell_carries_the_residuals(
             "pairs": {
                 "world_from_flange": [T.tolist() for T in d.world_from_flange],
                 "camera_from_target": [T.tolist() for T in d.camera_from_target],
+                "pose_frame": "link6",  # (forward kinematics, not the controller's $FLANGE)
             },
         },
     )
