@@ -7,12 +7,13 @@ OPC UA's work master ``Inspection`` runs this kind.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from api_schemas.common import Frozen
 from api_schemas.kinds._base import JobRequestBase
+from api_schemas.parts import StoredPartRef
 from api_schemas.traceability import TraceModel
 from api_schemas.verdict import AcceptanceCriteriaModel, VerdictModel
 
@@ -29,15 +30,24 @@ class MeasuredInspectionJobRequest(JobRequestBase):
     """`kind = measured_inspection`: plan, execute, analyse, map and judge one part."""
 
     kind: Literal["measured_inspection"]
-    part: Literal["bicycle-frame"] = Field(
+    part: Literal["bicycle-frame"] | StoredPartRef = Field(
         default="bicycle-frame",
-        description="The part: the demo CFRP bicycle frame (the pipeline's Table 2 FEMU design "
-        "and twin scenario are the frame's; other parts are not yet supported).",
+        description="The part: 'bicycle-frame' (the demo CFRP frame: the FEMU sequence design, "
+        "the laminate fit and the hidden delamination are the frame's), or a part uploaded "
+        "with POST /v1/parts (recorded with the paper's sequence and laminate, sound).",
+    )
+    nominal_wall_m: float | None = Field(
+        default=None,
+        gt=0.0,
+        le=0.05,
+        description="The nominal wall of every face of a stored part, m (an uploaded mesh "
+        "states none): the twin's wall and the verdict's reference. Required with a stored "
+        "part; not with the frame (its CAD states its walls).",
     )
     twin_defect: bool = Field(
         default=True,
         description="The digital twin's frame hides the demo delamination (on the down tube); "
-        "false: a sound frame.",
+        "false: a sound frame. The frame only (a stored part: false, its default).",
     )
     criteria: AcceptanceCriteriaModel = Field(
         default_factory=AcceptanceCriteriaModel,
@@ -50,9 +60,29 @@ class MeasuredInspectionJobRequest(JobRequestBase):
     )
     femu: bool = Field(
         default=True,
-        description="Design the sequence and fit the laminate with FEMU (else the paper's).",
+        description="Design the sequence and fit the laminate with FEMU (else the paper's). "
+        "The frame only (a stored part: false, its default).",
     )
     seed: int = Field(default=0, ge=0, description="Seed of every random choice.")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _stored_part(cls, data: Any) -> Any:
+        """A stored part: no frame-only step (their defaults become false), a nominal wall."""
+        if not isinstance(data, dict) or not isinstance(data.get("part"), dict):
+            return data
+        for name in ("twin_defect", "femu"):
+            if data.get(name) is True:
+                raise ValueError(f"{name}: the demo frame's only; a stored part takes false")
+        if data.get("nominal_wall_m") is None:
+            raise ValueError("nominal_wall_m: required with a stored part (its mesh states none)")
+        return {**data, "twin_defect": False, "femu": False}
+
+    @model_validator(mode="after")
+    def _frame_wall(self) -> MeasuredInspectionJobRequest:
+        if self.part == "bicycle-frame" and self.nominal_wall_m is not None:
+            raise ValueError("nominal_wall_m: the frame's CAD states its walls; give none")
+        return self
 
 
 class MeasuredInspectionFiguresModel(Frozen):

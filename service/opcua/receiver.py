@@ -24,6 +24,7 @@ Everything here is synchronous store access; the server calls it in a thread.
 from __future__ import annotations
 
 import json
+import re
 import time
 import uuid
 from dataclasses import dataclass
@@ -35,6 +36,7 @@ from api_schemas.kinds import kind_models
 from api_schemas.kinds._base import JobRequestBase
 from api_schemas.verdict import LimitsModel
 from service.errors import ServiceError
+from service.jobs.admission import admission_errors
 from service.opcua.model import ReturnStatus
 from service.store import JobRecord, JobStore
 
@@ -44,6 +46,7 @@ __all__ = [
     "WORK_MASTERS",
     "JobOrderError",
     "OrderView",
+    "admitted",
     "command",
     "list_orders",
     "order_view",
@@ -54,6 +57,7 @@ __all__ = [
 ]
 
 RESOURCE = "job_order"
+_STORED = re.compile(r"^[0-9a-f]{64}$")  # a stored part's id (api_schemas.parts.StoredPartRef)
 TRACE_PARAMETERS = {"SerialNumber": ("Serial number of the part", str, "serial_number"),
           "OrderID": ("The MES order id (default: the JobOrderID)", str, "order_id"),
           "Station": ("The station", str, "station"),
@@ -64,7 +68,10 @@ WORK_MASTERS: dict[str, tuple[str, dict[str, tuple[str, type, str]]]] = {
     "Inspection": (
         "measured_inspection",
         {
-            "Part": ("The part: 'bicycle-frame' (the demo frame)", str, "part"),
+            "Part": ("The part: 'bicycle-frame' (the demo frame) or the id of a part "
+                     "uploaded with POST /v1/parts", str, "part"),
+            "NominalWallM": ("The nominal wall of a stored part, m (required with one)", float,
+                             "nominal_wall_m"),
             "Quick": ("Coarse fidelity (minutes; the tests' setting)", bool, "quick"),
             "TwinDefect": ("The twin hides the demo delamination (default true)", bool,
                            "twin_defect"),
@@ -141,6 +148,8 @@ def request_of(job_order_id: str, work_master: str, params: dict[str, Any]) -> J
         elif "." in target:
             group, key = target.split(".")
             nested[group][key] = v
+        elif target == "part":
+            body["part"] = {"part_id": v} if _STORED.match(v) else v
         else:
             body[target] = v
     if kind == "measured_inspection":
@@ -155,9 +164,19 @@ def request_of(job_order_id: str, work_master: str, params: dict[str, Any]) -> J
         raise JobOrderError(f"job order {job_order_id}: {where}: {first['msg']}") from None
 
 
+def admitted(store: JobStore, job_order_id: str, request: JobRequestBase) -> None:
+    """The REST API's submit rules (``service.jobs.admission``: a stored part that exists,
+    ...); a broken one is a JobOrderError (nothing is stored)."""
+    errors = admission_errors(request, store)
+    if errors:
+        where = ".".join(str(p) for p in errors[0]["loc"][1:])
+        raise JobOrderError(f"job order {job_order_id}: {where}: {errors[0]['msg']}")
+
+
 def store_order(store: JobStore, job_order_id: str, work_master: str, params: list[dict[str, Any]],
                 request: JobRequestBase, start: bool) -> int:  # fmt: skip
     """Store a (validated) job order; start it too with ``start``. ReturnStatus bits."""
+    admitted(store, job_order_id, request)
     body = {
         "job_order_id": job_order_id,
         "work_master": work_master,
@@ -246,6 +265,7 @@ def command(store: JobStore, name: str, job_order_id: str) -> int:
 def update_order(store: JobStore, job_order_id: str, params: list[dict[str, Any]],
                  request: JobRequestBase) -> int:  # fmt: skip
     """Replace the parameters of an order not yet started; ReturnStatus bits."""
+    admitted(store, job_order_id, request)
     rec = store.get_resource(RESOURCE, job_order_id)
     if rec is None or rec.body["cleared"]:
         return ReturnStatus.UNKNOWN_JOB_ORDER_ID

@@ -1,7 +1,8 @@
 """``thermoplan opcua``: an OPC UA server speaking ISA-95 Job Control on the service's store.
 
-The job order receiver's methods act on job orders (``service.opcua.receiver``); a watcher polls
-the store every ``POLL_S`` and, on every state change of a job order (whoever caused it: a
+The job order receiver's methods act on job orders (``service.opcua.receiver``) and wake a
+watcher that otherwise polls the store every ``POLL_S`` (a worker's commit in another process
+gives no signal on SQLite) and, on every state change of a job order (whoever caused it: a
 method, a worker, a REST cancel), rewrites ``JobOrderList`` and ``JobOrderResponseList`` and
 emits an ``ISA95JobOrderStatusEventType`` event from the receiver.
 
@@ -91,6 +92,8 @@ class JobControlServer:
         self.model: Model | None = None
         self._views: dict[str, book.OrderView] = {}
         self._wake = asyncio.Event()
+        self._touched: set[str] = set()  # orders a method changed since the last poll
+        self._cache: dict[str, tuple[Any, Any]] = {}  # order id -> its two list entries
         self._watcher: asyncio.Task[None] | None = None
         self._events: Any = None
 
@@ -150,7 +153,6 @@ class JobControlServer:
             except book.JobOrderError as exc:
                 _log.info("job order refused: %s", exc)
                 return _code(ua.StatusCodes.BadInvalidArgument)
-            self._wake.set()
             return result
 
         return call
@@ -168,7 +170,10 @@ class JobControlServer:
             else:
                 if not isinstance(first, str):
                     raise book.JobOrderError("JobOrderID: a String")
+                oid = first
                 bits = await asyncio.to_thread(book.command, self.store, name, first)
+            self._touched.add(oid)  # the watcher reads it again at once
+            self._wake.set()
             return _status(bits)
 
         return self._guard(name in WRITE_METHODS, run)
@@ -220,51 +225,84 @@ class JobControlServer:
     async def _watch(self) -> None:
         polls = 0
         while True:
-            # after a method call (the wake), and every FULL_EVERY polls, all orders are read
-            # again (another server on this store may have stored some); between, only the
-            # orders not yet ended or aborted, so a poll costs what is in progress
-            full = self._wake.is_set() or polls % FULL_EVERY == 0
+            # every FULL_EVERY polls all orders are listed again (another server on this store
+            # may have stored some); between, the orders a method touched are read again and
+            # the jobs of the orders in progress, so a poll costs what is in progress
+            touched, self._touched = self._touched, set()
             self._wake.clear()
             try:
-                await self._refresh(emit=True, full=full)
+                await self._refresh(emit=True, full=polls % FULL_EVERY == 0, touched=touched)
             except Exception:  # a store hiccup must not end the watcher; the next poll retries
                 _log.exception("OPC UA watcher: refresh failed")
+                self._touched |= touched
             polls += 1
             try:
                 await asyncio.wait_for(self._wake.wait(), self.poll_s)
             except TimeoutError:
                 pass
 
-    def _read(self, full: bool) -> list[book.OrderView]:
+    def _again(self, body: dict[str, Any]) -> book.OrderView:
+        """The view of a stored order body; an ended or aborted order's unchanged body keeps
+        its view (its job can change no more), so a full read does not re-read its job."""
+        old = self._views.get(body["job_order_id"])
+        if old is not None and old.state in _FINAL and old.body == body:
+            return old
+        return book.order_view(self.store, body)
+
+    def _read(self, full: bool, touched: set[str]) -> list[book.OrderView]:
         if full:
-            return book.list_orders(self.store)
+            rows = self.store.list_resources(book.RESOURCE, before_seq=None, limit=1000)
+            return [self._again(r.body) for r in reversed(rows) if not r.body["cleared"]]
         # between full reads an order's stored body changes only by this server's methods
-        # (which wake a full read): a short poll reads the jobs of the started orders only
+        # (which name the orders they touched); the others need their job read, if running
+        views = dict(self._views)
+        for oid in touched:
+            rec = self.store.get_resource(book.RESOURCE, oid)
+            if rec is None or rec.body["cleared"]:
+                views.pop(oid, None)
+            else:
+                views[oid] = book.order_view(self.store, rec.body)
         out = []
-        for v in self._views.values():
-            if v.state in _FINAL or v.body["job_id"] is None:
+        for oid, v in views.items():
+            if oid in touched or v.state in _FINAL or v.body["job_id"] is None:
                 out.append(v)
             else:
                 out.append(book.view_of(v.body, self.store.get_job(v.body["job_id"])))
         return out
 
-    async def _refresh(self, emit: bool, full: bool = True) -> None:
+    def _structures(self, idx: int, v: book.OrderView, changed: bool) -> tuple[Any, Any]:
+        """(JobOrderList entry, JobOrderResponseList entry) of ``v``, built again only when
+        its state changed (each list holds every order: rebuilding all per change is O(n))."""
+        oid = v.body["job_order_id"]
+        if changed or oid not in self._cache:
+            self._cache[oid] = (
+                order_and_state(idx, v),
+                job_response(idx, oid, v.state, v.substate, v.job),
+            )
+        return self._cache[oid]
+
+    async def _refresh(
+        self, emit: bool, full: bool = True, touched: set[str] | None = None
+    ) -> None:
         m = self.model
         assert m is not None
-        views = await asyncio.to_thread(self._read, full)
+        views = await asyncio.to_thread(self._read, full, touched or set())
         before = {oid: (v.state, v.substate) for oid, v in self._views.items()}
         now = {v.body["job_order_id"]: (v.state, v.substate) for v in views}
-        changed = [v for v in views if before.get(v.body["job_order_id"]) != (v.state, v.substate)]
+        changed = {oid for oid, sv in now.items() if before.get(oid) != sv}
+        rebuilt = changed | ((touched or set()) & now.keys())  # an Update: new parameters
         self._views = {v.body["job_order_id"]: v for v in views}
         if emit:  # the events first: they are what a client waits for
-            for v in changed:
-                await self._event(m, v)
-        if now.keys() != before.keys() or changed or not emit:
-            await m.job_order_list.write_value(ua.Variant(
-                [order_and_state(m.idx, v) for v in views], ua.VariantType.ExtensionObject))  # fmt: skip
-            await m.response_list.write_value(ua.Variant(
-                [job_response(m.idx, v.body["job_order_id"], v.state, v.substate, v.job)
-                 for v in views], ua.VariantType.ExtensionObject))  # fmt: skip
+            for v in views:
+                if v.body["job_order_id"] in changed:
+                    await self._event(m, v)
+        if now.keys() != before.keys() or rebuilt or not emit:
+            pairs = [self._structures(m.idx, v, v.body["job_order_id"] in rebuilt) for v in views]
+            self._cache = {v.body["job_order_id"]: p for v, p in zip(views, pairs, strict=True)}
+            await m.job_order_list.write_value(
+                ua.Variant([p[0] for p in pairs], ua.VariantType.ExtensionObject))  # fmt: skip
+            await m.response_list.write_value(
+                ua.Variant([p[1] for p in pairs], ua.VariantType.ExtensionObject))  # fmt: skip
 
     async def _event(self, m: Model, v: book.OrderView) -> None:
         gen = self._events

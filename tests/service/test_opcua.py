@@ -235,6 +235,8 @@ MALFORMED: list[tuple[str, str, dict[str, Any]]] = [
     ("bad-3", "Inspection", {"Quick": "yes"}),  # wrong type
     ("bad-4", "Inspection", {"AcceptanceCriteria": '{"part": {"min_coverage": 7}}'}),
     ("bad 5", "Inspection", {}),  # an id the REST API could not name
+    ("bad-6", "Inspection", {"Part": "f" * 64, "NominalWallM": 3e-3}),  # no such stored part
+    ("bad-7", "Inspection", {"Part": "tube"}),  # neither the frame nor a stored part's id
 ]
 
 
@@ -427,3 +429,65 @@ def test_an_inspection_job_order_ends_with_the_verdict_naming_the_defect(station
     listed = station.store.list_jobs(state=None, kind=None, before_seq=None, limit=10,
                                      serial_number="SN-F1")  # fmt: skip
     assert [j.id for j in listed] == [job.id]
+
+
+def _plate_stl() -> bytes:
+    """A 0.3 x 0.2 x 0.003 m plate (the demo plate's mesh) as STL bytes."""
+    from planning.parts import demo_part
+
+    return bytes(demo_part("plate").mesh.export(file_type="stl"))
+
+
+@pytest.mark.slow
+def test_an_inspection_job_order_runs_a_part_uploaded_over_rest(station: Station) -> None:
+    """``Part`` = the id of a part uploaded with POST /v1/parts: the job order runs that part
+    (the job's summary over REST names the uploaded file's SHA-256), REST shows the verdict
+    the job response carries."""
+    import hashlib
+
+    from fastapi.testclient import TestClient
+
+    from service.web.app import create_app
+
+    data = _plate_stl()
+    auth = {"Authorization": f"Bearer {station.write_key}"}
+    with TestClient(create_app(station.settings), headers=auth) as rest:
+        r = rest.post("/v1/parts", files={"file": ("plate.stl", data, "application/octet-stream")},
+                      data={"units": "m"})  # fmt: skip
+        assert r.status_code in (200, 201), r.text
+        part_id = r.json()["id"]
+        n_faces = r.json()["n_faces"]
+    assert part_id == hashlib.sha256(data).hexdigest()
+    stop = threading.Event()
+    thread = threading.Thread(target=_work, args=(station, stop), daemon=True)
+    thread.start()
+
+    async def scenario() -> Any:
+        async with await _client(station, station.write_key) as c:
+            await c.load_data_type_definitions()
+            o = await _find(c)
+            # the plate's top is half its area, all a quick plan looks at
+            order = _order("plate-1", "Inspection", Part=part_id, NominalWallM=3e-3, Quick=True,
+                           SerialNumber="SN-P1", min_coverage=0.4)  # fmt: skip
+            assert await _call(o, "StoreAndStart", order) == OK
+            for _ in range(3600):
+                if _state(await _response(o, "plate-1")) in ("Ended", "Aborted"):
+                    break
+                await asyncio.sleep(1.0)
+            return await _response(o, "plate-1")
+
+    try:
+        response = run(scenario())
+    finally:
+        stop.set()
+        thread.join(120)
+    assert _state(response) == "Ended", _data(response)
+    job_id = _data(response)["JobId"]
+    with TestClient(create_app(station.settings), headers=auth) as rest:
+        job = rest.get(f"/v1/jobs/{job_id}").json()
+        summary = rest.get(f"/v1/jobs/{job_id}/artifacts/summary.json").json()
+    assert job["request"]["part"] == {"part_id": part_id}
+    assert job["request"]["twin_defect"] is False and job["request"]["femu"] is False
+    assert summary["part"]["sha256"] == part_id and summary["part"]["faces"] == n_faces
+    assert _data(response)["Verdict"] == job["result"]["verdict"]["verdict"]
+    assert job["result"]["trace"]["serial_number"] == "SN-P1"

@@ -77,3 +77,31 @@ def test_the_input_hashes_name_the_inspection_not_the_serial() -> None:
     assert input_hashes(a, part)["request"] != input_hashes(c, part)["request"]
     geometry = part.mesh.vertices.astype("<f8").tobytes() + part.mesh.faces.astype("<i8").tobytes()
     assert input_hashes(a, part)["part"] == sha256(geometry).hexdigest()
+
+
+def test_a_measured_inspection_takes_a_stored_part_by_its_id(client: Any) -> None:
+    import trimesh
+
+    stl = bytes(trimesh.creation.box(extents=(0.2, 0.1, 0.05)).export(file_type="stl"))
+    r = client.post("/v1/parts", files={"file": ("box.stl", stl, "application/octet-stream")},
+                    data={"units": "m"})  # fmt: skip
+    assert r.status_code in (200, 201), r.text
+    part_id = r.json()["id"]
+    body = {"kind": "measured_inspection", "part": {"part_id": part_id}, "nominal_wall_m": 0.003}
+    r = client.post("/v1/jobs", json=body)
+    assert r.status_code == 202, r.text
+    req = r.json()["request"]
+    assert req["part"] == {"part_id": part_id}
+    assert req["twin_defect"] is False and req["femu"] is False  # the frame's steps only
+    before = len(client.get("/v1/jobs").json()["jobs"])
+    refused = [
+        {**body, "part": {"part_id": "f" * 64}},  # no such part: 422, nothing stored
+        {**body, "nominal_wall_m": None},  # an uploaded mesh states no wall
+        {**body, "twin_defect": True},  # the demo delamination is the frame's
+        {"kind": "measured_inspection", "nominal_wall_m": 0.003},  # the frame states its own
+    ]
+    for bad in refused:
+        r = client.post("/v1/jobs", json=bad)
+        assert r.status_code == 422, (bad, r.text)
+    assert "part_id" in json.dumps(client.post("/v1/jobs", json=refused[0]).json()["errors"])
+    assert len(client.get("/v1/jobs").json()["jobs"]) == before

@@ -1,6 +1,8 @@
 """``measured_inspection``: ``thermoplan demo``'s measured pipeline on a part, as a job.
 
-The verdict is judged on the mapped result (``service.virtual.verdict``); the report folder
+On a stored part (an uploaded mesh with the request's nominal wall) the pipeline is
+``service.virtual.demo.part_inspection``'s: the frame's FEMU design and hidden defect need
+its Table 2 walls. The verdict is judged on the mapped result (``service.virtual.verdict``); the report folder
 (report.html with the verdict on its first screen, summary.json, GLBs, figures, the executed
 trajectory) becomes the job's artifacts.
 """
@@ -9,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import tempfile
+from dataclasses import replace
 from importlib.metadata import version
 from pathlib import Path
 
@@ -19,12 +22,16 @@ from api_schemas.kinds.measured_inspection import (
     MeasuredInspectionJobRequest,
     MeasuredInspectionResultModel,
 )
+from api_schemas.parts import StoredPartRef
 from api_schemas.traceability import CONTRACT_VERSION, TraceModel
 from planning.parts import Part
 from service.jobs.context import JobContext
+from service.jobs.inputs import load_job_part
 from service.jobs.registry import JobKind
 from service.jobs.trace import request_hash
 from service.virtual.demo import run_demo
+from service.virtual.demo.part_inspection import PartInspection, inspect_part
+from service.virtual.demo.virtual import DemoResult
 
 __all__ = ["KIND", "input_hashes", "run"]
 
@@ -43,26 +50,44 @@ def input_hashes(request: MeasuredInspectionJobRequest, part: Part) -> dict[str,
     return {"request": request_hash(request), "part": hashlib.sha256(geometry).hexdigest()}
 
 
+def _stored_part(request: MeasuredInspectionJobRequest, ctx: JobContext) -> Part:
+    """The uploaded part with the request's nominal wall on every face."""
+    assert isinstance(request.part, StoredPartRef) and request.nominal_wall_m is not None
+    part = load_job_part(request.part, ctx)
+    return replace(part, face_thickness_m=np.full(part.n_faces, request.nominal_wall_m))
+
+
+def _inspect(
+    request: MeasuredInspectionJobRequest, ctx: JobContext, out: Path
+) -> DemoResult | PartInspection:
+    """The demo's pipeline on the frame, ``inspect_part``'s on a stored part."""
+    if isinstance(request.part, StoredPartRef):
+        return inspect_part(_stored_part(request, ctx), out, request.criteria, ctx.progress,
+                            quick=request.quick)  # fmt: skip
+    return run_demo(
+        out,
+        progress=ctx.progress,
+        seed=request.seed,
+        quick=request.quick,
+        femu=request.femu,
+        executor=ctx.executor if request.femu else None,
+        criteria=request.criteria,
+        defect=request.twin_defect,
+    )
+
+
 def run(request: MeasuredInspectionJobRequest, ctx: JobContext) -> MeasuredInspectionResultModel:
     with tempfile.TemporaryDirectory(prefix="thermoplan-inspection-") as tmp:
         out = Path(tmp)
-        result = run_demo(
-            out,
-            progress=ctx.progress,
-            seed=request.seed,
-            quick=request.quick,
-            femu=request.femu,
-            executor=ctx.executor if request.femu else None,
-            criteria=request.criteria,
-            defect=request.twin_defect,
-        )
+        result = _inspect(request, ctx, out)
         for f in result.files:
             if f.is_file() and f.parent == out:
                 ctx.add_artifact(f.name, _MEDIA.get(f.suffix, "application/octet-stream"),
                                  f.read_bytes())  # fmt: skip
     assert result.verdict is not None and result.inspection is not None
     plan, vi = result.plan, result.inspection
-    called = float(np.asarray(plan.cell.part.mesh.area_faces)[vi.face_defect].sum())
+    part = plan.cell.part
+    called = float(np.asarray(part.mesh.area_faces)[vi.face_defect].sum())
     figures = MeasuredInspectionFiguresModel(
         viewpoints=len(plan.coverage.viewpoints),
         area_coverage=float(plan.coverage.area_coverage),
@@ -78,7 +103,7 @@ def run(request: MeasuredInspectionJobRequest, ctx: JobContext) -> MeasuredInspe
         software_version=version("thermoplan"),
         contract_version=CONTRACT_VERSION,
         provenance=None,  # the demo cell: nothing calibrated or registered
-        input_hashes=input_hashes(request, plan.cell.part),
+        input_hashes=input_hashes(request, part),
     )
     return MeasuredInspectionResultModel(verdict=result.verdict, figures=figures, trace=trace)
 
