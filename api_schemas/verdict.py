@@ -23,7 +23,7 @@ __all__ = [
 ]
 
 Verdict = Literal["accepted", "rejected", "needs_review"]
-Outcome = Literal["pass", "fail", "not_measured"]
+Outcome = Literal["pass", "fail", "uncertain", "not_measured"]
 
 
 class LimitsModel(Frozen):
@@ -101,6 +101,15 @@ class AcceptanceCriteriaModel(Frozen):
         description="Called defect faces whose centres are this close (m) belong to one defect "
         "region (single linkage), whose area and depth the defect limits judge (default 20 mm).",
     )
+    wall_scatter_radius_m: float = Field(
+        default=0.01,
+        gt=0,
+        le=0.1,
+        description="A face's wall uncertainty is the scatter (1.4826 MAD) of the measured "
+        "walls of its region's faces within this distance, m (default 10 mm): a wall limit "
+        "fails only where the wall is beyond it by more than 3 of those sigmas, else it is "
+        "uncertain (needs_review).",
+    )
     regions: dict[str, LimitsModel] = Field(
         default_factory=dict,
         description="Region name (a part label, e.g. 'down_tube') -> its own limits, judged "
@@ -115,7 +124,16 @@ class CriterionOutcomeModel(Frozen):
     scope: str = Field(description="'part' or the region's name.")
     measured: float | None = Field(description="The measured figure (SI; null: not measured).")
     limit: float = Field(description="The limit (SI).")
-    outcome: Outcome
+    outcome: Outcome = Field(
+        description="pass; fail; uncertain (a wall limit the measured tail breaks, but within "
+        "the measured scatter: needs_review, not rejected); not_measured."
+    )
+    uncertainty: float | None = Field(
+        default=None,
+        description="Wall limits: the scope's 1-sigma scatter of the figure (area-weighted "
+        "median over its measured faces of each face's neighbourhood scatter, SI); null "
+        "elsewhere or where too few neighbours were measured.",
+    )
     effect: Literal["reject", "review"] = Field(
         description="What a failure makes the verdict: rejected or needs_review."
     )
@@ -140,7 +158,7 @@ class VerdictModel(Frozen):
 
     verdict: Verdict = Field(
         description="rejected if a reject limit fails; else needs_review if a review limit "
-        "fails or a limit could not be measured; else accepted."
+        "fails, a wall limit is uncertain or a limit could not be measured; else accepted."
     )
     criteria: list[CriterionOutcomeModel]
     failed_regions: list[FailedRegionModel] = Field(

@@ -3,8 +3,9 @@
 A response's ``JobResponseData`` carries ``JobId`` (the REST job id), ``JobUrl`` (its REST
 resource), ``Verdict`` (accepted / rejected / needs_review, once ended) and one parameter per
 judged criterion: ID ``<scope>/<criterion>`` (e.g. ``part/max_defect_area_m2``), Value the
-measured figure (Double, SI; absent when not measured), Subparameters ``Limit`` (Double) and
-``Outcome`` (pass / fail / not_measured).
+measured figure (Double, SI; absent when not measured), Subparameters ``Limit`` (Double),
+``Outcome`` (pass / fail / uncertain / not_measured) and, for a wall limit whose scatter was
+measured, ``Uncertainty`` (Double, the figure's 1-sigma scatter, SI).
 """
 
 from __future__ import annotations
@@ -96,6 +97,8 @@ def _result_data(job: JobRecord) -> list[Any]:
     data.append(parameter("Verdict", verdict["verdict"]))
     for c in verdict["criteria"]:
         subs = [parameter("Limit", float(c["limit"])), parameter("Outcome", c["outcome"])]
+        if c.get("uncertainty") is not None:
+            subs.append(parameter("Uncertainty", float(c["uncertainty"])))
         measured = None if c["measured"] is None else float(c["measured"])
         data.append(parameter(f"{c['scope']}/{c['criterion']}", measured, subs))
     return data

@@ -6,7 +6,11 @@ physics here. Per scope (the whole part, or one labelled region):
 - wall limits take the area-weighted tails of the measured wall outside the defect calls:
   the low figure is the wall of the first face (ascending) at which the cumulative area passes
   ``wall_tail_share`` of the measured area, the high figure likewise from the top (share 0:
-  the extreme values);
+  the extreme values). A tail beyond the limit fails (rejects) only if more than that share
+  of the area is beyond it by ``WALL_MARGIN_SIGMAS`` of its own uncertainty, the scatter of
+  the measured walls around it (``wall_scatter``; the analysis' own 1-sigma understates it
+  2.8 times on the quick demo's weakly lit walls); otherwise the criterion is ``uncertain``
+  and the verdict needs_review: a noisy reading of a sound wall is not a thin wall;
 - defect limits take each group of called faces, linked when their centres are within
   ``defect_link_m`` of each other (single linkage: the mapped faces of one delamination leave
   gaps where no view resolved the wall): its area, and its wall loss, the median over the
@@ -14,7 +18,7 @@ physics here. Per scope (the whole part, or one labelled region):
 - coverage is the seen share of the scope's area, the unresolved share the seen area without a
   resolved wall over the seen area.
 
-Wall and defect failures reject; coverage, unresolved share and a limit that could not be
+Wall and defect failures reject; an uncertain wall limit, coverage, unresolved share and a limit that could not be
 measured (no wall resolved in the scope) make the verdict needs_review.
 """
 
@@ -38,7 +42,23 @@ from api_schemas.verdict import (
 from planning.parts import Part
 from service.errors import JobInputError
 
-__all__ = ["InspectionMap", "defect_groups", "evaluate", "inspection_map", "tail_value"]
+__all__ = [
+    "MIN_NEIGHBOURS",
+    "WALL_MARGIN_SIGMAS",
+    "InspectionMap",
+    "defect_groups",
+    "evaluate",
+    "inspection_map",
+    "tail_value",
+    "wall_scatter",
+]
+
+# A face is beyond a wall limit for certain when its reading is 3 sigmas past it: noise alone
+# puts norm.sf(3) = 0.13 % of a wall lying exactly at the limit there, a tenth of the default
+# 2 % tail share, so a wall within its limit is not rejected for its noise.
+WALL_MARGIN_SIGMAS = 3.0
+MIN_NEIGHBOURS = 5  # measured faces (itself included) a scatter is estimated from
+_MAD_TO_SIGMA = 1.4826  # 1 / norm.ppf(0.75): the MAD of a Gaussian is 0.6745 sigma
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -68,6 +88,42 @@ def tail_value(values: np.ndarray, weights: np.ndarray, share: float, high: bool
     cum = np.cumsum(weights[order])
     k = int(np.searchsorted(cum, share * cum[-1], side="right"))
     return float(values[order[min(k, order.size - 1)]])
+
+
+def _row_median(a: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """The median of each row's first ``count`` finite values (NaN pads; sorting puts them
+    last), without numpy's slow masked nanmedian; NaN for an empty row."""
+    a = np.sort(a, axis=1)
+    lo = np.take_along_axis(a, np.maximum(count - 1, 0)[:, None] // 2, axis=1)[:, 0]
+    hi = np.take_along_axis(a, np.minimum(count // 2, a.shape[1] - 1)[:, None], axis=1)[:, 0]
+    return np.where(count > 0, 0.5 * (lo + hi), np.nan)
+
+
+def wall_scatter(m: InspectionMap, values: np.ndarray, measured: np.ndarray,
+                 radius_m: float) -> np.ndarray:  # fmt: skip
+    """(F,) the 1-sigma scatter of ``values`` (F,) around each ``measured`` (F,) bool face:
+    1.4826 x the median absolute deviation of the measured faces of its label within
+    ``radius_m`` of its centre (itself included); NaN unmeasured or with fewer than
+    ``MIN_NEIGHBOURS``. Robust: a lone outlier does not widen its neighbours' scatter."""
+    out = np.full(values.size, np.nan)
+    idx = np.flatnonzero(measured)
+    if idx.size == 0:
+        return out
+    centres = m.face_centres_m[idx]
+    tree = cKDTree(centres)
+    width = int(tree.query_ball_point(centres, radius_m, return_length=True).max())
+    _, near = tree.query(centres, k=max(width, 2), distance_upper_bound=radius_m * (1 + 1e-9))
+    near = near.reshape(idx.size, -1)
+    ok = near < idx.size  # the missing neighbours are index idx.size
+    safe = np.where(ok, near, 0)
+    labels = m.face_labels[idx]
+    ok &= labels[safe] == labels[:, None]
+    padded = np.where(ok, values[idx][safe], np.nan)
+    count = np.isfinite(padded).sum(axis=1)
+    centre = _row_median(padded, count)
+    mad = _row_median(np.abs(padded - centre[:, None]), count)
+    out[idx] = np.where(count >= MIN_NEIGHBOURS, _MAD_TO_SIGMA * mad, np.nan)
+    return out
 
 
 def _scope_mask(m: InspectionMap, scope: str) -> np.ndarray:
@@ -114,34 +170,71 @@ Judged = tuple[list[CriterionOutcomeModel], list[FailedRegionModel]]
 
 
 def _outcome(criterion: str, scope: str, measured: float | None, limit: float, ok: bool,
-             effect: str) -> CriterionOutcomeModel:  # fmt: skip
-    outcome = "not_measured" if measured is None else ("pass" if ok else "fail")
+             effect: str, outcome: str | None = None,
+             uncertainty: float | None = None) -> CriterionOutcomeModel:  # fmt: skip
+    if outcome is None:
+        outcome = "not_measured" if measured is None else ("pass" if ok else "fail")
     return CriterionOutcomeModel.model_validate(
         {"criterion": criterion, "scope": scope, "measured": measured, "limit": limit,
-         "outcome": outcome, "effect": effect}
+         "outcome": outcome, "uncertainty": uncertainty, "effect": effect}
     )  # fmt: skip
 
 
-def _walls(m: InspectionMap, scope: str, mask: np.ndarray, lim: LimitsModel) -> Judged:
-    measured = mask & np.isfinite(m.wall_m) & ~m.defect
+@dataclass(frozen=True, eq=False)
+class _Walls:
+    """The measured faces (F,) bool (a resolved wall, no defect call), the wall and its
+    fraction of nominal (F,) and each one's scatter (F,) (``wall_scatter``)."""
+
+    measured: np.ndarray
+    values: dict[str, np.ndarray]
+    sigma: dict[str, np.ndarray]
+
+
+def _wall_figures(m: InspectionMap, radius_m: float) -> _Walls:
+    measured = np.isfinite(m.wall_m) & ~m.defect
     fraction = np.where(measured, m.wall_m / np.where(measured, m.nominal_m, 1.0), np.nan)
-    checks: list[tuple[str, float | None, np.ndarray, bool]] = [
-        ("min_wall_m", lim.min_wall_m, m.wall_m, False),
-        ("max_wall_m", lim.max_wall_m, m.wall_m, True),
-        ("min_wall_fraction", lim.min_wall_fraction, fraction, False),
-        ("max_wall_fraction", lim.max_wall_fraction, fraction, True),
+    values = {"wall": m.wall_m, "fraction": fraction}
+    sigma = {k: wall_scatter(m, v, measured, radius_m) for k, v in values.items()}
+    return _Walls(measured, values, sigma)
+
+
+def _wall_outcome(m: InspectionMap, w: _Walls, which: str, mask: np.ndarray, limit: float,
+                  share: float, high: bool) -> tuple[float, str, float | None]:  # fmt: skip
+    """(tail figure, outcome, the scope's scatter) of one wall limit on the ``mask`` faces."""
+    use = mask & w.measured
+    values, sigma, a = w.values[which], w.sigma[which], m.face_areas_m2
+    v = tail_value(values[use], a[use], share, high)
+    known = use & np.isfinite(sigma)
+    scatter = tail_value(sigma[known], a[known], 0.5, False) if known.any() else None
+    if (v <= limit) if high else (v >= limit):
+        return v, "pass", scatter
+    z = WALL_MARGIN_SIGMAS * np.where(known, sigma, np.inf)
+    certain = use & ((values - z > limit) if high else (values + z < limit))
+    beyond = float(a[certain].sum() / a[use].sum())
+    return v, ("fail" if beyond > share else "uncertain"), scatter
+
+
+def _walls(m: InspectionMap, w: _Walls, scope: str, mask: np.ndarray,
+           lim: LimitsModel) -> Judged:  # fmt: skip
+    checks: list[tuple[str, float | None, str, bool]] = [
+        ("min_wall_m", lim.min_wall_m, "wall", False),
+        ("max_wall_m", lim.max_wall_m, "wall", True),
+        ("min_wall_fraction", lim.min_wall_fraction, "fraction", False),
+        ("max_wall_fraction", lim.max_wall_fraction, "fraction", True),
     ]
+    measured = mask & w.measured
     outcomes, failed = [], []
-    for name, limit, values, high in checks:
+    for name, limit, which, high in checks:
         if limit is None:
             continue
         if not measured.any():
             outcomes.append(_outcome(name, scope, None, limit, False, "reject"))
             continue
-        v = tail_value(values[measured], m.face_areas_m2[measured], lim.wall_tail_share, high)
-        ok = v <= limit if high else v >= limit
-        outcomes.append(_outcome(name, scope, v, limit, ok, "reject"))
-        if not ok:
+        v, result, scatter = _wall_outcome(m, w, which, mask, limit, lim.wall_tail_share, high)
+        outcomes.append(_outcome(name, scope, v, limit, result == "pass", "reject", result,
+                                 scatter))  # fmt: skip
+        if result != "pass":
+            values = w.values[which]
             bad = measured & ((values > limit) if high else (values < limit))
             failed += _by_label(m, name, scope, bad, values, high)
     return outcomes, failed
@@ -210,10 +303,11 @@ def evaluate(m: InspectionMap, criteria: AcceptanceCriteriaModel) -> VerdictMode
     """Judge every limit of ``criteria`` on ``m``; the verdict and where the part failed."""
     outcomes: list[CriterionOutcomeModel] = []
     failed: list[FailedRegionModel] = []
+    walls = _wall_figures(m, criteria.wall_scatter_radius_m)
     for scope, lim in [("part", criteria.part), *sorted(criteria.regions.items())]:
         mask = _scope_mask(m, scope)
         for o, f in (
-            _walls(m, scope, mask, lim),
+            _walls(m, walls, scope, mask, lim),
             _defects(m, scope, mask, lim, criteria.defect_link_m),
             _review(m, scope, mask, lim),
         ):

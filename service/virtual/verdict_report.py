@@ -21,11 +21,27 @@ def verdict_blocks(v: Mapping[str, Any]) -> tuple[TextBlock | TableBlock, ...]:
     )
     text = f"Verdict: {v['verdict'].upper()}." + (f" Failed: {where}." if where else "")
     rows = tuple(
-        (c["scope"], c["criterion"], c["measured"], c["limit"], c["outcome"], c["effect"])
+        (
+            c["scope"],
+            c["criterion"],
+            c["measured"],
+            c.get("uncertainty"),
+            c["limit"],
+            c["outcome"],
+            c["effect"],
+        )
         for c in v["criteria"]
     )
     table = TableBlock(
-        ("scope", "criterion", "measured (SI)", "limit (SI)", "outcome", "on failure"),
+        (
+            "scope",
+            "criterion",
+            "measured (SI)",
+            "± 1σ scatter",
+            "limit (SI)",
+            "outcome",
+            "on failure",
+        ),
         rows,
         caption="Acceptance criteria (SI units: m, m², shares)",
         float_format="{:.4g}",

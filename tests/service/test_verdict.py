@@ -77,7 +77,10 @@ def test_the_wall_tail_leaves_out_a_single_outlier_face() -> None:
     wall[7] = 0.5 * NOMINAL  # one face in 100: 1 % of the area
     v = evaluate(strip(100, wall=wall), AcceptanceCriteriaModel())
     assert outcome(v, "min_wall_fraction").measured == pytest.approx(1.0)
-    exact = AcceptanceCriteriaModel(part=LimitsModel(wall_tail_share=0.0))
+    # exact; the scatter from the 3 faces either side (the strip's faces are 15 mm apart):
+    # theirs is nil, so the outlier is beyond the limit for certain
+    exact = AcceptanceCriteriaModel(part=LimitsModel(wall_tail_share=0.0),
+                                    wall_scatter_radius_m=0.05)  # fmt: skip
     v0 = evaluate(strip(100, wall=wall), exact)
     assert v0.verdict == "rejected"
     assert outcome(v0, "min_wall_fraction").measured == pytest.approx(0.5)
@@ -110,7 +113,8 @@ def test_too_little_seen_or_resolved_needs_review() -> None:
 def test_a_region_limit_is_judged_on_that_region_only() -> None:
     wall = np.full(10, NOMINAL)
     wall[5:] = 2.2e-3  # region b: 10 % over nominal, within the part's 1.15
-    crit = AcceptanceCriteriaModel(regions={"b": LimitsModel(max_wall_m=2.1e-3)})
+    crit = AcceptanceCriteriaModel(regions={"b": LimitsModel(max_wall_m=2.1e-3)},
+                                   wall_scatter_radius_m=0.05)  # fmt: skip
     v = evaluate(strip(wall=wall), crit)
     assert v.verdict == "rejected"
     assert outcome(v, "max_wall_fraction").outcome == "pass"
