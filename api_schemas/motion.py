@@ -186,9 +186,18 @@ class MotionOptionsModel(Frozen):
     refine_viewpoints: bool = Field(
         default=False, description="Run the local path optimisation of the viewpoints."
     )
-    # The GTSP minimises straight-line joint travel; legs that need detours cost up to 2.7x
-    # that estimate (issue 25), so the pipeline also plans the nearest-neighbour order's
-    # real motion and keeps the faster of the two: never slower than nearest neighbour.
+    # The straight-line estimate misses the detours collisions force: such legs cost up to
+    # 2.7x it (issue 25). "planned" re-solves the GTSP on the legs as planned (lazily, only
+    # the legs of candidate tours) and keeps nearest neighbour's order if its real motion is
+    # faster (planning.motion.legcost).
+    leg_costs: Literal["planned", "straight_line"] = Field(
+        default="planned",
+        description='Leg cost of the sequencing: "planned" (straight segment if collision-free, '
+        "else the RRT-Connect detour; never slower than nearest neighbour in real motion) or "
+        '"straight_line" (the joint travel-time estimate only). Not with refine_viewpoints.',
+    )
+    # The pipeline also plans the nearest-neighbour order's real motion and keeps the faster
+    # of the two: never slower than nearest neighbour, whatever sequencer is injected.
     keep_faster_of_nearest_neighbour: bool = Field(
         default=True,
         description="plan_inspection also plans the nearest-neighbour order on the same views "

@@ -15,8 +15,9 @@ Options are ``api_schemas.motion.MotionOptionsModel`` (with ``TransitionOptionsM
 ``why`` and ``wall_time_s``.
 """
 
+from planning.motion.legcost import edge_seed
 from planning.motion.path import JointPath, PathStats, densify
-from planning.motion.plan import Sequencer, leg_seed, plan_motion
+from planning.motion.plan import Sequencer, plan_motion
 from planning.motion.resolution import joint_lever_arms, tcp_metres_per_rad, tool_metric
 from planning.motion.result import Leg, LegFailure, MotionPlan
 from planning.motion.transition import motion_error, plan_transition
@@ -29,8 +30,8 @@ __all__ = [
     "PathStats",
     "Sequencer",
     "densify",
+    "edge_seed",
     "joint_lever_arms",
-    "leg_seed",
     "motion_error",
     "plan_motion",
     "plan_transition",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -12,17 +13,17 @@ import numpy as np
 from api_schemas.motion import MotionOptionsModel
 from planning.cell import Cell
 from planning.errors import MotionError
+from planning.motion.legcost import LegBook, planned_order
 from planning.motion.path import JointPath
 from planning.motion.result import Leg, LegFailure, MotionPlan
-from planning.motion.transition import plan_transition
 from planning.motion.turns import shortest_turns
 from planning.sequencing import SequenceResult, refine_viewpoints, sequence_viewpoints
-from planning.timing import scaled_limits, time_parameterise
+from planning.timing import scaled_limits
 
-__all__ = ["Sequencer", "ViewpointLike", "ViewpointsLike", "leg_seed", "plan_motion"]
+__all__ = ["Sequencer", "ViewpointLike", "ViewpointsLike", "plan_motion"]
 
 Progress = Callable[[str, float, str], None]
-# (branches per viewpoint, home (n,), limits, *, time_limit_s, seed) -> SequenceResult
+# (branches per viewpoint, home (n,), limits, *, time_limit_s, seed[, leg_times]) -> SequenceResult
 Sequencer = Callable[..., SequenceResult]
 
 
@@ -49,11 +50,6 @@ class ViewpointsLike(Protocol):
     def viewpoints(self) -> Sequence[ViewpointLike]: ...
 
 
-def leg_seed(options: MotionOptionsModel, leg: int) -> int:
-    """OMPL seed of leg ``leg``: the plan's seed plus the leg index (reproducible per leg)."""
-    return (options.seed + leg) % 2**31
-
-
 def _branches(viewpoints: Sequence[ViewpointLike], cell: Cell) -> list[list[np.ndarray]]:
     out = []
     for vp in viewpoints:
@@ -65,12 +61,10 @@ def _branches(viewpoints: Sequence[ViewpointLike], cell: Cell) -> list[list[np.n
 
 
 def _reach(
-    cell: Cell,
+    book: LegBook,
     current: np.ndarray,
     branches: list[np.ndarray],
     first: int,
-    options: MotionOptionsModel,
-    leg: int,
     which: str,
 ) -> tuple[int, JointPath] | str:
     """Plan to branch ``first``, else to the other branches (nearest first); or the reasons."""
@@ -84,14 +78,7 @@ def _reach(
     reasons = []
     for b in order:
         try:
-            return b, plan_transition(
-                cell,
-                current,
-                branches[b],
-                options.transition,
-                seed=leg_seed(options, leg),
-                which=f"{which} branch {b}",
-            )
+            return b, book.path(current, branches[b], f"{which} branch {b}")
         except MotionError as err:
             reasons.append(str(err))
     return "; ".join(reasons)
@@ -119,7 +106,10 @@ def plan_motion(
     progress : callable(stage, fraction, message) or None
     sequencer : callable
         GTSP strategy ``(branches, home, limits, *, time_limit_s, seed) -> SequenceResult``;
-        ``planning.sequencing.sequence_viewpoints`` unless injected.
+        ``planning.sequencing.sequence_viewpoints`` unless injected. With
+        ``options.leg_costs == "planned"`` and a sequencer that takes ``leg_times``, the order
+        is re-solved on the legs as planned and kept only if its real motion is no slower
+        than nearest neighbour's (``planning.motion.legcost``).
     keeps_coverage : callable(viewpoint index, pose (4, 4)) -> bool, or None
         Needed when ``options.refine_viewpoints``: True when moving that viewpoint to the pose
         keeps every surface point at its required emissivity.
@@ -150,20 +140,15 @@ def plan_motion(
     if failures and options.on_failure == "raise":
         raise MotionError(f"{failures[0].which}: {failures[0].reason}")
     report("motion", 0.0, f"sequencing {len(viewpoints) - len(failures)} viewpoints")
-    order, chosen, cost, refined = _sequence(
-        viewpoints, branches, cell, options, sequencer, keeps_coverage, ik
+    book = LegBook(cell, options)
+    order, chosen, cost, refined, seq_stats = _sequence(
+        viewpoints, branches, book, sequencer, keeps_coverage, ik
     )
     t_seq = time.perf_counter() - t0
-    walk = _walk_tour(cell, viewpoints, branches, order, chosen, options, failures, report)
+    walk = _walk_tour(book, viewpoints, branches, order, chosen, failures, report)
     t_plan = time.perf_counter() - t0 - t_seq
     report("motion", 0.92, "timing the trajectory (ruckig)")
-    trajectory = time_parameterise(
-        [leg.path for leg in walk.legs],
-        cell.robot.limits,
-        cell=cell,
-        dwell=options.dwell,
-        options=options.timing,
-    )
+    trajectory = book.trajectory([leg.path for leg in walk.legs], options.dwell)
     t_time = time.perf_counter() - t0 - t_seq - t_plan
     report("motion", 1.0, f"cycle time {trajectory.duration_s:.1f} s")
     legs = walk.legs
@@ -184,6 +169,7 @@ def plan_motion(
             "transitions_s": t_plan,
             "timing_s": t_time,
             "total_s": time.perf_counter() - t0,
+            **seq_stats,
             **_leg_counts(legs),
         },
     )
@@ -205,49 +191,57 @@ def _unreachable(branches: list[list[np.ndarray]]) -> list[LegFailure]:
 
 
 def _walk_tour(
-    cell: Cell,
+    book: LegBook,
     viewpoints: list[ViewpointLike],
     branches: list[list[np.ndarray]],
     order: list[int],
     chosen: list[int],
-    options: MotionOptionsModel,
     failures: list[LegFailure],
     report: Progress,
 ) -> _Walk:
     """Plan home -> each viewpoint in ``order`` (branch ``chosen``) -> home; a viewpoint that
-    cannot be reached is recorded in ``failures`` and skipped."""
-    home = np.asarray(cell.robot.home, dtype=np.float64)
+    cannot be reached is recorded in ``failures`` and skipped. Legs already planned while
+    sequencing come from ``book``."""
+    home = np.asarray(book.cell.robot.home, dtype=np.float64)
     walk = _Walk(current=home)
     for step, (vp, b) in enumerate(zip(order, chosen, strict=True)):
         report("motion", 0.05 + 0.85 * step / max(1, len(order)), f"leg {step} -> viewpoint {vp}")
-        walk.visit(cell, viewpoints, branches, vp, b, options, failures)
+        walk.visit(book, viewpoints, branches, vp, b, failures)
     which = f"leg {len(walk.legs)} ({_name(walk.at)} -> home)"
-    path_home = plan_transition(
-        cell,
-        walk.current,
-        home,
-        options.transition,
-        seed=leg_seed(options, len(walk.legs)),
-        which=which,
-    )
+    path_home = book.path(walk.current, home, which)
     walk.legs.append(Leg(len(walk.legs), walk.at, -1, path_home))
     return walk
+
+
+def _takes_leg_times(sequencer: Sequencer) -> bool:
+    try:
+        params = inspect.signature(sequencer).parameters
+    except (TypeError, ValueError):
+        return False
+    return "leg_times" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
 def _sequence(
     viewpoints: list[ViewpointLike],
     branches: list[list[np.ndarray]],
-    cell: Cell,
-    options: MotionOptionsModel,
+    book: LegBook,
     sequencer: Sequencer,
     keeps_coverage: Callable[[int, np.ndarray], bool] | None,
     ik: Callable[[np.ndarray], Sequence[np.ndarray]] | None,
-) -> tuple[list[int], list[int], float, dict[int, np.ndarray]]:
-    """(order, branch per visit, estimated cost s, refined poses) over the usable viewpoints."""
+) -> tuple[list[int], list[int], float, dict[int, np.ndarray], dict[str, float]]:
+    """(order, branch per visit, estimated cost s, refined poses, statistics) over the usable
+    viewpoints."""
     usable = [i for i, b in enumerate(branches) if b]
     if not usable:
-        return [], [], 0.0, {}
+        return [], [], 0.0, {}, {}
+    cell, options = book.cell, book.options
     robot = cell.robot
+    home = np.asarray(robot.home, dtype=np.float64)
+    aware = options.leg_costs == "planned" and not options.refine_viewpoints
+    if aware and _takes_leg_times(sequencer):
+        kept = planned_order([branches[i] for i in usable], home, sequencer, options, book)
+        order = [usable[k] for k in kept.order]
+        return order, kept.chosen, kept.estimate_s, {}, kept.stats
     seq = sequencer(
         [branches[i] for i in usable],
         np.asarray(robot.home, dtype=np.float64),
@@ -261,7 +255,7 @@ def _sequence(
     order = [usable[int(k)] for k in seq.order]
     limits = scaled_limits(robot.limits, options.timing.speed_override)
     chosen = shortest_turns(order, [int(b) for b in seq.branch_index], branches, robot.home, limits)
-    return order, chosen, float(seq.cost_s), refined
+    return order, chosen, float(seq.cost_s), refined, {}
 
 
 @dataclass
@@ -277,20 +271,19 @@ class _Walk:
 
     def visit(
         self,
-        cell: Cell,
+        book: LegBook,
         viewpoints: list[ViewpointLike],
         branches: list[list[np.ndarray]],
         vp: int,
         b: int,
-        options: MotionOptionsModel,
         failures: list[LegFailure],
     ) -> None:
         """Plan the leg to viewpoint ``vp`` (branch ``b`` first); record a failure if none."""
         which = f"leg {len(self.legs)} ({_name(self.at)} -> viewpoint {vp})"
         t1 = time.perf_counter()
-        reached = _reach(cell, self.current, branches[vp], b, options, len(self.legs), which)
+        reached = _reach(book, self.current, branches[vp], b, which)
         if isinstance(reached, str):
-            if options.on_failure == "raise":
+            if book.options.on_failure == "raise":
                 raise MotionError(reached)
             failures.append(LegFailure(vp, which, reached, time.perf_counter() - t1))
             return

@@ -190,8 +190,11 @@ def faster_of_nearest_neighbour(
     its motion time either way.
 
     The sequencing estimate ignores the detours collisions force; planning both orders'
-    legs measures them, so the kept order is never slower than nearest neighbour's.
+    legs measures them, so the kept order is never slower than nearest neighbour's. A plan
+    whose motion stage compared the two already (``leg_costs="planned"``) is kept as it is.
     """
+    if "nearest_neighbour_motion_s" in planned.stats:
+        return planned
     nn = plan_motion(coverage, cell, options, sequencer=nearest_neighbour_sequencer)
     key_nn = (len(nn.failures), nn.motion_time_s)
     keep_nn = key_nn < (len(planned.failures), planned.motion_time_s)

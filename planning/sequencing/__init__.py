@@ -4,7 +4,8 @@
   2-opt/Or-opt local search), on a distance matrix or coordinates.
 * :func:`read_tsplib`, :func:`tsplib_distance_matrix` — TSPLIB95 input with its exact rounding.
 * :func:`sequence_viewpoints` — generalised TSP in joint space: one IK branch per viewpoint and
-  an order, from home and back, minimising :func:`joint_travel_time`.
+  an order, from home and back, minimising :func:`joint_travel_time` (or known leg times,
+  such as the motion stage's planned detours, where given).
 * :func:`refine_viewpoints` — local optimisation of the viewpoints inside their tolerances
   (standoff, tilt, roll) that keeps coverage through an injected check.
 
@@ -18,6 +19,8 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from planning.sequencing.gtsp import (
+        HOME_STOP,
+        LegTimes,
         SequenceResult,
         SequencingOptions,
         branch_dp,
@@ -45,7 +48,7 @@ if TYPE_CHECKING:
 # kernels, ~1 s to import) nor the robot models behind refine.
 _MODULE = {
     **dict.fromkeys(
-        ("SequenceResult", "SequencingOptions", "branch_dp", "greedy_sequence",
+        ("HOME_STOP", "LegTimes", "SequenceResult", "SequencingOptions", "branch_dp", "greedy_sequence",
          "sequence_viewpoints"), "gtsp"),
     **dict.fromkeys(("RefineOptions", "RefineResult", "refine_viewpoints", "tolerance_pose"),
                     "refine"),
@@ -66,6 +69,8 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = [
+    "HOME_STOP",
+    "LegTimes",
     "LimitsLike",
     "RefineOptions",
     "RefineResult",

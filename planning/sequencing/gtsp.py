@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,12 +33,21 @@ from planning.sequencing.travel_time import LimitsLike, travel_time_matrix
 from planning.sequencing.tsp import TspOptions, solve_tsp
 
 __all__ = [
+    "HOME_STOP",
+    "LegTimes",
     "SequenceResult",
     "SequencingOptions",
     "branch_dp",
     "greedy_sequence",
     "sequence_viewpoints",
 ]
+
+
+# A stop is (viewpoint, branch); home is HOME_STOP. ``LegTimes`` maps (from stop, to stop) to a
+# leg time (s) that replaces the straight-line estimate, e.g. the time of a planned detour.
+HOME_STOP = (-1, 0)
+Stop = tuple[int, int]
+LegTimes = Mapping[tuple[Stop, Stop], float]
 
 
 @dataclass(frozen=True)
@@ -127,7 +136,29 @@ class _Problem:
         return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
 
 
-def _build(branches: Sequence[Sequence[np.ndarray]], home: np.ndarray, limits: LimitsLike):
+def _override(T: np.ndarray, nodes: Sequence[np.ndarray], leg_times: LegTimes) -> None:
+    """Write known leg times over the straight-line estimates (in place)."""
+
+    def node(stop: Stop) -> int:
+        if stop == HOME_STOP:
+            return 0
+        v, b = stop
+        if not (0 <= v < len(nodes) and 0 <= b < len(nodes[v])):
+            raise SequencingError(f"leg_times: stop {stop} is neither home nor a branch")
+        return int(nodes[v][b])
+
+    for (a, b), t in leg_times.items():
+        if not (np.isfinite(t) and t >= 0):
+            raise SequencingError(f"leg_times[{a}, {b}] = {t}: must be finite and >= 0 s")
+        T[node(a), node(b)] = t
+
+
+def _build(
+    branches: Sequence[Sequence[np.ndarray]],
+    home: np.ndarray,
+    limits: LimitsLike,
+    leg_times: LegTimes | None = None,
+):
     h = np.asarray(home, dtype=np.float64)
     if h.ndim != 1 or not np.all(np.isfinite(h)):
         raise SequencingError(f"home: expected a finite (dof,) array, got shape {h.shape}")
@@ -154,6 +185,8 @@ def _build(branches: Sequence[Sequence[np.ndarray]], home: np.ndarray, limits: L
         raise SequencingError("limits: needs 'velocity' and 'acceleration' arrays") from exc
     configs = np.array(rows)
     T = travel_time_matrix(configs, None, v, a)
+    if leg_times:
+        _override(T, nodes, leg_times)
     return _Problem(T, np.array(cluster, dtype=np.int64), tuple(nodes), configs)
 
 
@@ -334,6 +367,7 @@ def sequence_viewpoints(
     time_limit_s: float = 10.0,
     seed: int = 0,
     options: SequencingOptions | None = None,
+    leg_times: LegTimes | None = None,
 ) -> SequenceResult:
     """Order the viewpoints and pick one IK branch each, minimising the joint travel time.
 
@@ -353,6 +387,9 @@ def sequence_viewpoints(
         Seed of every random choice.
     options : SequencingOptions, optional
         Search tuning.
+    leg_times : mapping ((viewpoint, branch), (viewpoint, branch)) -> s, optional
+        Known leg times replacing the straight-line estimate of those legs (home is
+        ``HOME_STOP``); the motion stage passes the times of the legs it planned.
 
     Returns
     -------
@@ -368,7 +405,7 @@ def sequence_viewpoints(
     opts = options or SequencingOptions()
     if not time_limit_s > 0:
         raise SequencingError(f"time_limit_s={time_limit_s}: must be > 0 seconds")
-    P = _build(branches, home, limits)
+    P = _build(branches, home, limits, leg_times)
     n = len(P.nodes)
     if n == 0:
         return _result(P, [], "trivial", t0, True)
@@ -379,15 +416,9 @@ def sequence_viewpoints(
     seq = _heuristic(P, opts, seed, t0 + time_limit_s)
     # never worse than the nearest-neighbour baseline (a short search may end above it)
     nn = _nearest_neighbour(P)
-    if _cost(P, nn) < _cost(P, seq):
+    if _seq_cost(P.T, nn) < _seq_cost(P.T, seq):
         seq = nn
     return _result(P, seq, "gtsp_ils", t0, False)
-
-
-def _cost(P: _Problem, seq: list[int]) -> float:
-    """Travel time of home -> nodes ``seq`` -> home, s."""
-    full = [0, *seq, 0]
-    return float(sum(P.T[a, b] for a, b in itertools.pairwise(full)))
 
 
 def _nearest_neighbour(P: _Problem) -> list[int]:
