@@ -5,26 +5,37 @@ The STEP wing is a NACA 0012 section (250 mm chord) lofted over 600 mm by gmsh's
 OpenCASCADE kernel (``tests/planning/foreign_parts.py``); gmsh's own surface mesher gives the
 independent STL of the same B-rep. The issue's target: the STEP loads in <= 10 s and plans
 like the STL (coverage within 1 %).
+
+Third-party parts planned end to end (``parts_rows``): the issue's NACA 0005 wing (1 m span,
+250 mm chord) and a 600 x 400 mm open skin panel (3 mm stated wall), both given in mm, from
+``tests/planning/foreign_parts.py``; ``--setups auto`` coverage, then the motion of every
+setup, with our order's real motion against nearest neighbour's on the same views (both
+planned and timed by the same motion stage).
 """
 
 from __future__ import annotations
 
 import functools
 import io
+import os
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import trimesh
 
 from api_schemas.coverage import CoverageOptionsModel
 from bench.timing_utils import median_time
+from planning.camera import Camera
 from planning.cell import build_cell
 from planning.coverage import plan_coverage
-from planning.parts import bicycle_frame, load_part
+from planning.coverage.setups import plan_setups
+from planning.motion import plan_motion
+from planning.parts import Part, bicycle_frame, load_part
 from planning.parts.bicycle import _build
 from planning.robot import load_robot
-from tests.planning.foreign_parts import write_naca_wing_step
+from tests.planning.foreign_parts import naca_wing_mm, skin_panel_mm, write_naca_wing_step
 
 PAPER_ELEMENTS = 28_623  # the paper's frame mesh
 
@@ -76,6 +87,63 @@ def step_rows() -> list[str]:
     ]
 
 
+@dataclass(frozen=True)
+class _Views:
+    viewpoints: tuple
+
+
+def _part_row(name: str, part: Part) -> str:
+    """Setups auto + motion per setup: the issue's figures for one part."""
+    cell = build_cell(load_robot("kr16_2"), part)
+    t0 = time.perf_counter()
+    res = plan_setups(part, cell, Camera(), CoverageOptionsModel(), "auto")
+    t_cov = time.perf_counter() - t0
+    skipped, ours, nn, est, t_mot = 0, 0.0, 0.0, 0.0, 0.0
+    for st in res.setups:
+        views = _Views(tuple(res.viewpoints[i] for i in st.viewpoint_indices))
+        t0 = time.perf_counter()
+        m = plan_motion(views, cell.with_part_pose(st.part_pose))
+        t_mot += time.perf_counter() - t0
+        skipped += len(m.failures)
+        ours, est = ours + m.motion_time_s, est + m.sequence_cost_s
+        nn += m.stats["nearest_neighbour_motion_s"]
+    k = len(res.setups)
+    return (
+        f"| {name} | {k} | {len(res.viewpoints)} | {res.area_coverage:.3f} | "
+        f"{res.mean_emissivity:.4f} | {skipped} | {t_cov / k:.1f} | {t_mot / k:.1f} | "
+        f"{(t_cov + t_mot) / k / 180:.2f} | {ours:.2f} / {nn:.2f} = {ours / nn:.3f} | "
+        f"{ours / est:.3f} |"
+    )
+
+
+def _stl(mesh: trimesh.Trimesh) -> bytes:
+    return bytes(mesh.export(file_type="stl"))  # type: ignore[arg-type]
+
+
+def parts_rows() -> list[str]:
+    wing = naca_wing_mm(chord_mm=250.0, span_mm=1000.0, t=0.05)
+    skin = skin_panel_mm(width_mm=600.0, length_mm=400.0)
+    rows = [
+        _part_row(
+            "NACA 0005 wing, 1 m span",
+            load_part(_stl(wing), "mm", file_type="stl"),
+        ),
+        _part_row(
+            "skin panel 0.6 m, 3 mm wall",
+            load_part(_stl(skin), "mm", file_type="stl", shell_thickness_m=0.003),
+        ),
+    ]
+    return [
+        "| part (given in mm) | setups | views | union coverage | mean emissivity | skipped by "
+        "motion | coverage s / setup | motion s / setup | (coverage + motion) / setup / 180 s "
+        "| real motion ours / NN (s) | ours real / estimate |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+        f"Load average after the parts: {os.getloadavg()[0]:.1f} (2 cores); times are wall.",
+    ]
+
+
 def run() -> str:
     rows = []
     for h in (0.005, 0.004, 0.003):
@@ -118,5 +186,10 @@ def run() -> str:
         "| item | value | reference | ratio |",
         "|---|---|---|---|",
         *step_rows(),
+        "",
+        "Third-party parts, setups auto, motion per setup (targets: union >= 0.90 with <= 2 "
+        "setups, mean >= 0.80, 0 skipped, <= 180 s per setup):",
+        "",
+        *parts_rows(),
     ]
     return "\n".join(lines) + "\n"

@@ -5,13 +5,17 @@ GTSP; (b) ~40 viewpoints with real KR16 IK branches (random reachable TCP poses,
 filter; up to 32 branches each) and with ~8 synthetic branches each: against the
 nearest-neighbour baseline measured in the same run; (c) refine_viewpoints on (b)'s KR16 tour
 with the coverage check stubbed to True (shows the travel-time head-room inside the tolerances,
-not a coverage-preserving result).
+not a coverage-preserving result); (d) real motion (planned legs, ruckig-timed) of the
+`demo --quick` plans, seeds 0-9: our order on planned leg costs against the straight-line
+GTSP order and nearest neighbour on the same views, all through the same motion stage.
 """
 
 from __future__ import annotations
 
 import itertools
+import os
 import statistics
+import time
 from types import SimpleNamespace
 from typing import Any
 
@@ -190,6 +194,60 @@ def _refine(kr) -> str:
     )
 
 
+def _real_motion_row(seed: int) -> tuple[str, float, float]:
+    from planning.camera import Camera
+    from planning.cell import build_cell
+    from planning.coverage import plan_coverage
+    from planning.motion import plan_motion
+    from planning.parts import bicycle_frame
+    from planning.robot import load_robot
+    from service.virtual.demo.virtual import quick_plan_options
+
+    opts = quick_plan_options()
+    part = bicycle_frame(seed=seed)
+    cell = build_cell(load_robot("kr16_2"), part)
+    cov = plan_coverage(part, cell, Camera.from_schema(opts.coverage.camera), opts.coverage)
+    t0 = time.perf_counter()
+    ours = plan_motion(cov, cell, opts.motion)
+    t_ours = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    straight = plan_motion(cov, cell, opts.motion.model_copy(update={"leg_costs": "straight_line"}))
+    t_straight = time.perf_counter() - t0
+    nn = ours.stats["nearest_neighbour_motion_s"]  # the same motion stage's NN plan
+    real, est = ours.motion_time_s, ours.sequence_cost_s
+    row = (
+        f"| {seed} | {len(cov.viewpoints)} | {real:.2f} | {real / est:.3f} | "
+        f"{straight.motion_time_s:.2f} | {straight.motion_time_s / straight.sequence_cost_s:.3f} | "
+        f"{nn:.2f} | {real / nn:.3f} | {straight.motion_time_s / nn:.3f} | "
+        f"{ours.stats['sequencing_rounds']:.0f} | {ours.stats['nearest_neighbour_order']:.0f} | "
+        f"{len(ours.failures)} | {t_ours:.1f} s | {t_straight:.1f} s |"
+    )
+    return row, real / nn, real / est
+
+
+def _real_motion(seeds: range = range(10)) -> str:
+    rows, vs_nn, vs_est = [], [], []
+    for seed in seeds:
+        row, a, b = _real_motion_row(seed)
+        rows.append(row)
+        vs_nn.append(a)
+        vs_est.append(b)
+    return (
+        "### (d) real motion of the `demo --quick` plans (12 views), ours vs nearest neighbour\n\n"
+        "Every order planned (straight segment or RRT-Connect) and timed (ruckig) by the same "
+        'motion stage; ours = GTSP on planned leg costs (`leg_costs="planned"`), straight = '
+        "the GTSP on straight-line estimates, NN = nearest neighbour. Estimates are the "
+        f"sequencing's own. Load average at the end: {os.getloadavg()[0]:.1f}.\n\n"
+        "| seed | views | ours real s | ours real / est | straight real s | straight real / est | "
+        "NN real s | ours / NN | straight / NN | rounds | NN kept | skipped | ours motion "
+        "planning | straight motion planning |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        + "\n".join(rows)
+        + f"\n\nours / NN: max {max(vs_nn):.3f}, mean {statistics.mean(vs_nn):.3f}; "
+        f"ours real / estimate: max {max(vs_est):.3f}.\n"
+    )
+
+
 def run() -> str:
     greedy_text, kr = _vs_greedy()
     return (
@@ -200,4 +258,6 @@ def run() -> str:
         + greedy_text
         + "\n"
         + _refine(kr)
+        + "\n"
+        + _real_motion()
     )
