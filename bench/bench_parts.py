@@ -105,7 +105,7 @@ def _part_row(name: str, part: Part) -> str:
         m = plan_motion(views, cell.with_part_pose(st.part_pose))
         t_mot += time.perf_counter() - t0
         skipped += len(m.failures)
-        ours, est = ours + m.motion_time_s, est + m.sequence_cost_s
+        ours, est = ours + m.motion_time_s, est + m.stats["planned_estimate_s"]
         nn += m.stats["nearest_neighbour_motion_s"]
     k = len(res.setups)
     return (

@@ -214,7 +214,7 @@ def _real_motion_row(seed: int) -> tuple[str, float, float]:
     straight = plan_motion(cov, cell, opts.motion.model_copy(update={"leg_costs": "straight_line"}))
     t_straight = time.perf_counter() - t0
     nn = ours.stats["nearest_neighbour_motion_s"]  # the same motion stage's NN plan
-    real, est = ours.motion_time_s, ours.sequence_cost_s
+    real, est = ours.motion_time_s, ours.stats["planned_estimate_s"]
     row = (
         f"| {seed} | {len(cov.viewpoints)} | {real:.2f} | {real / est:.3f} | "
         f"{straight.motion_time_s:.2f} | {straight.motion_time_s / straight.sequence_cost_s:.3f} | "
@@ -237,7 +237,7 @@ def _real_motion(seeds: range = range(10)) -> str:
         "Every order planned (straight segment or RRT-Connect) and timed (ruckig) by the same "
         'motion stage; ours = GTSP on planned leg costs (`leg_costs="planned"`), straight = '
         "the GTSP on straight-line estimates, NN = nearest neighbour. Estimates are the "
-        f"sequencing's own. Load average at the end: {os.getloadavg()[0]:.1f}.\n\n"
+        f"sequencing's own: ours on planned legs, straight on straight segments. Load average at the end: {os.getloadavg()[0]:.1f}.\n\n"
         "| seed | views | ours real s | ours real / est | straight real s | straight real / est | "
         "NN real s | ours / NN | straight / NN | rounds | NN kept | skipped | ours motion "
         "planning | straight motion planning |\n"

@@ -148,7 +148,10 @@ class PlannedOrder:
 
     order: list[int]
     chosen: list[int]
-    estimate_s: float  # collision-aware estimate of the kept tour
+    # the kept tour's straight-line estimate (the sequencing model of every order, so that
+    # ``MotionPlan.sequence_cost_s`` compares across plans); the collision-aware one is in
+    # ``stats["planned_estimate_s"]``
+    straight_s: float
     stats: dict[str, float]
 
 
@@ -224,11 +227,15 @@ def planned_order(
     keep_nn = nn_real < real[k]
     if keep_nn:
         order, chosen, estimate = nn_order, nn_chosen, _tour_time(nn_stops, book.estimate)
+    v, a = book.limits.velocity, book.limits.acceleration
+    kept = _stops(branches, home, order, chosen)
+    straight = _tour_time(kept, lambda p, q: joint_travel_time(p, q, v, a))
     stats = {
+        "planned_estimate_s": estimate,
         "sequencing_rounds": float(len(tours)),
         "legs_planned": float(book.planned),
         "nearest_neighbour_order": float(keep_nn),
         "nearest_neighbour_motion_s": nn_real,
         "leg_cost_s": time.perf_counter() - t0,
     }
-    return PlannedOrder(order, chosen, estimate, stats)
+    return PlannedOrder(order, chosen, straight, stats)

@@ -241,7 +241,7 @@ def _sequence(
     if aware and _takes_leg_times(sequencer):
         kept = planned_order([branches[i] for i in usable], home, sequencer, options, book)
         order = [usable[k] for k in kept.order]
-        return order, kept.chosen, kept.estimate_s, {}, kept.stats
+        return order, kept.chosen, kept.straight_s, {}, kept.stats
     seq = sequencer(
         [branches[i] for i in usable],
         np.asarray(robot.home, dtype=np.float64),

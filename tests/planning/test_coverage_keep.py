@@ -163,7 +163,11 @@ def test_refined_inspection_is_shorter_and_keeps_every_face(tube_setup: Setup) -
     recomputed from the refined poses keeps every face at >= 95 % of its planned best and the
     targets."""
     s = tube_setup
-    off = plan_inspection(s.part, cell=s.cell, options=InspectionOptionsModel(coverage=TUBE_OPTS))
+    # refinement sequences on straight-line leg costs: compare it with the same model
+    straight = MotionOptionsModel(leg_costs="straight_line")
+    off = plan_inspection(
+        s.part, cell=s.cell, options=InspectionOptionsModel(coverage=TUBE_OPTS, motion=straight)
+    )
     on = plan_inspection(
         s.part,
         cell=s.cell,

@@ -108,5 +108,7 @@ def test_planned_leg_costs_beat_the_straight_line_order_in_real_motion(plans) ->
 def test_never_slower_than_nearest_neighbour_and_the_estimate_holds(plans) -> None:
     _, _, aware = plans
     assert aware.motion_time_s <= aware.stats["nearest_neighbour_motion_s"] + 1e-9
-    assert 1.0 <= aware.motion_time_s / aware.sequence_cost_s <= 1.3
+    assert 1.0 <= aware.motion_time_s / aware.stats["planned_estimate_s"] <= 1.3
+    # the straight-line model misses the detours' cost on the straight-line order only
+    assert aware.sequence_cost_s <= aware.stats["planned_estimate_s"] + 1e-9
     assert aware.stats["sequencing_rounds"] >= 2  # the first tour took the blocked legs
