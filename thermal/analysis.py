@@ -210,11 +210,15 @@ def _defects(su: _Setup, alpha: float) -> DefectMap:
     plain FFT phase (the peer's image; a window from the pulse start would add the heating's
     own phase to every pixel). Depths from the plain FFT's phase contrast either way."""
     opts, seq = su.opts, su.seq
-    plain = ppt(
-        seq.frames[su.cool :], seq.dt_s, PPTOptions(max_freq_hz=su.f_max_hz, window=opts.fft_window)
-    )
+
+    def plain_fft() -> PPTResult:
+        pp = PPTOptions(max_freq_hz=su.f_max_hz, window=opts.fft_window)
+        return ppt(seq.frames[su.cool :], seq.dt_s, pp)
+
     dopts = DefectOptions(smoothing_px=opts.defect_smoothing_px, threshold=opts.defect_threshold)
+    plain = None
     if opts.defect_image == "phase":
+        plain = plain_fft()
         found = detect_defects(plain, reference=opts.reference, options=dopts, valid=su.signal)
     else:
         found = detect_defects_in_time(
@@ -225,9 +229,11 @@ def _defects(su: _Setup, alpha: float) -> DefectMap:
             valid=su.signal,
             earliest_s=_FIRST_SLOPE_PULSES * su.heating.pulse_s,
         )
-    if su.heating.heats_to_the_end:
-        return found  # depths from the thickness map (_depths_from_thickness)
+    if su.heating.heats_to_the_end or not found.regions:
+        return found  # depths from the thickness map (_depths_from_thickness), or no region
     c1 = resolved_c1(opts, "cooling") if su.cool or su.window == "cooling" else su.c1
+    # the plain FFT only where a region needs its depth (a sound view needs none)
+    plain = plain if plain is not None else plain_fft()
     return with_depths(found, plain, opts.reference, alpha, c1)
 
 

@@ -8,6 +8,7 @@ resolved values are reported in the result.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -60,20 +61,10 @@ class Material:
     fit_misfit: float | None = None
 
     def forward(self, heating: Heating) -> Forward:
-        """Forward model of this material under ``heating`` (times since its start)."""
-        lagged = Heating(heating.kind, 0.0, heating.duration_s, self.lag_s, heating.source)
-        if self.model == "slab":
-            return slab_forward(self.diffusivity_m2s, lagged, self.biot)
-        pulse = (
-            heating.pulse_s
-            if heating.pulse_s > 0
-            else (1e-4 if heating.kind == "flash" else _LONG_S)
-        )
-        exc = Excitation(pulse_s=pulse, lag_s=self.lag_s, enforce_bounds=False)
-        lam = paper_cfrp()
-        if self.diffusivity_m2s != lam.diffusivity_through_m2s:  # a given or fitted material
-            lam = lam.with_through_diffusivity(self.diffusivity_m2s)
-        return quadrupole_forward(lam, exc, Boundary())
+        """Forward model of this material under ``heating`` (times since its start): the same
+        object for an equal material and heating, so its curves memoised per model
+        (``thermal.thickness.curve_cache``) serve every record analysed with them."""
+        return _forward(self, Heating(heating.kind, 0.0, heating.duration_s, self.lag_s))
 
     def to_schema(self) -> MaterialModel:
         return MaterialModel(
@@ -85,6 +76,19 @@ class Material:
             sound_thickness_m=self.sound_thickness_m,
             fit_misfit=self.fit_misfit,
         )
+
+
+@lru_cache(maxsize=32)
+def _forward(material: Material, lagged: Heating) -> Forward:
+    """:meth:`Material.forward` of ``lagged`` (the heating from 0 with the material's lag)."""
+    if material.model == "slab":
+        return slab_forward(material.diffusivity_m2s, lagged, material.biot)
+    pulse = lagged.pulse_s if lagged.pulse_s > 0 else (1e-4 if lagged.kind == "flash" else _LONG_S)
+    exc = Excitation(pulse_s=pulse, lag_s=material.lag_s, enforce_bounds=False)
+    lam = paper_cfrp()
+    if material.diffusivity_m2s != lam.diffusivity_through_m2s:  # a given or fitted material
+        lam = lam.with_through_diffusivity(material.diffusivity_m2s)
+    return quadrupole_forward(lam, exc, Boundary())
 
 
 def resolved_model(opts: AnalysisOptionsModel) -> Literal["slab", "quadrupole_paper_cfrp"]:

@@ -107,26 +107,28 @@ def with_depths(
     (the noise over the contrast's slope at the crossing) exceeds 20 % is not given.
     """
     phase = np.asarray(result.phase)
+    if not found.regions:
+        return found
+    # The sound spectrum and its spread are the same for every region: computed once.
+    if reference is not None:
+        x0, y0, x1, y1 = reference
+        sound = np.zeros(found.labels.shape, dtype=bool)
+        sound[y0:y1, x0:x1] = True
+        ref = reference_phase(result, reference)
+    else:
+        # The median phase of the pixels outside every defect halo.
+        sound = ~ndimage.binary_dilation(found.defects, iterations=3)
+        ref = np.median(phase[:, sound], axis=1)
+    spread_out = np.std(wrap_phase(phase[:, sound] - ref[:, None]), axis=1)
+    noise_out = 1.2533 * spread_out / np.sqrt(max(int(sound.sum()), 1))
     regions = []
     for i, region in enumerate(found.regions):
         mask = found.labels == i + 1
-        if reference is not None:
-            x0, y0, x1, y1 = reference
-            sound = np.zeros(mask.shape, dtype=bool)
-            sound[y0:y1, x0:x1] = True
-            ref = reference_phase(result, reference)
-        else:
-            # The sound spectrum: the median phase of the pixels outside every defect halo.
-            sound = ~ndimage.binary_dilation(found.defects, iterations=3)
-            ref = np.median(phase[:, sound], axis=1)
         inside = phase[:, mask]
-        contrast = wrap_phase(np.median(inside, axis=1) - ref)
-        spread_in = np.std(wrap_phase(inside - np.median(inside, axis=1)[:, None]), axis=1)
-        spread_out = np.std(wrap_phase(phase[:, sound] - ref[:, None]), axis=1)
-        noise = np.hypot(
-            1.2533 * spread_in / np.sqrt(mask.sum()),
-            1.2533 * spread_out / np.sqrt(max(int(sound.sum()), 1)),
-        )
+        median_in = np.median(inside, axis=1)
+        contrast = wrap_phase(median_in - ref)
+        spread_in = np.std(wrap_phase(inside - median_in[:, None]), axis=1)
+        noise = np.hypot(1.2533 * spread_in / np.sqrt(mask.sum()), noise_out)
         depth, sigma = _region_depth(contrast, noise, result, diffusivity_m2s, c1)
         regions.append(replace(region, depth_m=depth, depth_sigma_m=sigma))
     return replace(found, regions=tuple(regions))

@@ -65,8 +65,14 @@ def phase_noise(phase: np.ndarray) -> np.ndarray:
         d = np.diff(phase, axis=1)
     else:
         return np.zeros(phase.shape[0])
-    d = np.angle(np.exp(1j * d.reshape(phase.shape[0], -1)))
-    return np.asarray(np.median(np.abs(d), axis=1) / (0.6745 * np.sqrt(2.0)))
+    # |angle(exp(i d))| without the complex round trip (the same to float round-off, in d's
+    # dtype, several times faster): |d| modulo 2 pi, folded onto [0, pi]
+    two_pi = np.asarray(2.0 * np.pi, dtype=d.dtype)
+    a = np.abs(d.reshape(phase.shape[0], -1))
+    if a.size and float(a.max()) >= two_pi:  # PPT phases lie in [-pi, pi]: never here
+        a = np.mod(a, two_pi)
+    a = np.minimum(a, two_pi - a)
+    return np.asarray(np.median(a, axis=1) / (0.6745 * np.sqrt(2.0)))
 
 
 def pulse_notch_mask(freqs_hz: np.ndarray, pulse_s: float, min_gain: float = 0.2) -> np.ndarray:

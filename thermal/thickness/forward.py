@@ -19,10 +19,12 @@ from thermal.excitation import Excitation
 from thermal.laminate import Laminate
 from thermal.ppt import PPTOptions, PPTResult, ppt
 from thermal.quadrupole import front_face_rise
+from thermal.thickness.curve_cache import memoised, times_key
 
 __all__ = [
     "Forward",
     "adiabatic_slab_forward",
+    "forward_curve",
     "model_phase",
     "ppt_freqs",
     "quadrupole_forward",
@@ -34,6 +36,8 @@ __all__ = [
 
 # forward(thickness_m, times_s since the heating start) -> (n,) rise in K (any scale).
 Forward = Callable[[float, np.ndarray], np.ndarray]
+
+_TWO_PI = 2.0 * np.pi
 
 
 def _pulse_integral(times_s: np.ndarray, pulse_s: float, fn: Callable[[np.ndarray], Any]) -> Any:
@@ -97,12 +101,28 @@ def quadrupole_forward(laminate: Laminate, excitation: Excitation, boundary: Bou
     return forward
 
 
+def forward_curve(forward: Forward, thickness_m: float, times_s: np.ndarray) -> np.ndarray:
+    """``forward(thickness_m, times_s)`` as float64 (n,), memoised across records
+    (:mod:`thermal.thickness.curve_cache`; read-only)."""
+    z = float(thickness_m)
+    return memoised(
+        ("curve", forward, z, times_key(times_s)),
+        lambda: np.asarray(forward(z, times_s), dtype=np.float64),
+    )
+
+
 def model_phase(
     forward: Forward, thickness_m: float, times_s: np.ndarray, dt_s: float, options: PPTOptions
 ) -> np.ndarray:
-    """Phase spectrum (n_freq,) of ``forward`` sampled at the window's ``times_s``."""
-    curve = np.asarray(forward(thickness_m, times_s), dtype=np.float64)
-    return ppt(curve[:, None, None], dt_s, options).phase[:, 0, 0].astype(np.float64)
+    """Phase spectrum (n_freq,) of ``forward`` sampled at the window's ``times_s`` (memoised
+    across records like :func:`forward_curve`; read-only)."""
+    z = float(thickness_m)
+
+    def phase() -> np.ndarray:
+        curve = forward_curve(forward, z, times_s)
+        return ppt(curve[:, None, None], dt_s, options).phase[:, 0, 0].astype(np.float64)
+
+    return memoised(("phase", forward, z, times_key(times_s), float(dt_s), options), phase)
 
 
 def semi_infinite_phase(
@@ -129,7 +149,10 @@ def reference_phase(result: PPTResult, box: tuple[int, int, int, int]) -> np.nda
 def wrap_phase(phase_rad: np.ndarray) -> np.ndarray:
     """Phase (any shape) wrapped to (-pi, pi]: a window holding the heating rotates both phases
     by the pulse delay, so their difference must be taken modulo 2 pi."""
-    return np.asarray(np.angle(np.exp(1j * np.asarray(phase_rad, dtype=np.float64))))
+    # x - 2 pi round(x / 2 pi): the angle of exp(i x) without the complex round trip (the
+    # same value to float round-off, ~10x faster on a record's (bins, pixels) contrast)
+    x = np.asarray(phase_rad, dtype=np.float64)
+    return np.asarray(x - _TWO_PI * np.rint(x * (1.0 / _TWO_PI)))
 
 
 def ppt_freqs(n: int, dt_s: float, options: PPTOptions, n_freq: int) -> np.ndarray:

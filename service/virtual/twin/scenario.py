@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from planning.cell import Cell
 from planning.parts import Delamination, Part, defect_faces
@@ -86,9 +87,10 @@ def table2_patches(part: Part, cell: Cell, radius_m: float = 0.02) -> tuple[Fe3d
         faces = location_faces(part, loc)
         label = part.label_names.index(loc.tube)
         others = np.flatnonzero(part.face_labels != label)
-        near_other = np.array(
-            [np.min(np.linalg.norm(centres[others] - centres[f], axis=1)) for f in faces]
-        )
+        # each face's nearest face of another tube (a k-d tree: the brute-force distances
+        # were 52 s of the full demo's twin set-up), its distance computed as before
+        _, nearest = cKDTree(centres[others]).query(centres[faces])
+        near_other = np.linalg.norm(centres[others[nearest]] - centres[faces], axis=1)
         ok = faces[near_other > radius_m + 0.005]
         if ok.size == 0:
             raise TwinError(f"no single-tube patch of {radius_m} m at {loc.tube} {loc.where}")
