@@ -59,7 +59,7 @@ def test_python_ils_finds_the_optimum_of_small_instances(rng, n):
         assert res.length == pytest.approx(held_karp(D)[0], rel=1e-12)
 
 
-@pytest.mark.parametrize("n", [6, 8])
+@pytest.mark.parametrize("n", [6, 7])  # 8! open paths already take a second
 def test_python_open_path_equals_brute_force(rng, n):
     D = euclidean(rng, n)
     for opts in (PY, PY_ILS):
