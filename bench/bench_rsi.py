@@ -4,8 +4,9 @@ Two processes, as in a cell: ``thermoplan execute PLAN --adapter rsi`` (our UDP 
 ``thermoplan rsi-sim`` (the controller, sending every 4 or 12 ms in real time and counting
 answers that miss the cycle). Each stream runs ``THERMOPLAN_BENCH_RSI_S`` seconds (default
 60) through a plan that visits viewpoints with dwells. Reference measured in the same run:
-a bare UDP echo server answering the same simulator (no XML parsing, no plan), so the ratio
-shows what the streamer itself adds to the loopback round trip; the cycle is the budget.
+a bare UDP echo server answering the same simulator (no XML parsing, no plan), run just before and just after each stream, so the
+ratio shows what the streamer itself adds to the loopback round trip and to the late answers
+under the machine's load at that time; the cycle is the budget.
 """
 
 from __future__ import annotations
@@ -135,27 +136,42 @@ def run() -> str:
         "simulated controller sees them. Reference: a bare UDP echo answering the same "
         f"simulator ({ECHO_SECONDS:.0f} s).",
         "",
-        "| cycle | packets | late (target) | latency p50 / p99 / max | p99 / cycle | RTT p50 / p99 "
-        "| RTT p99 / echo p99 | viewpoint tracking error (target 0.01 deg) | paused cycles |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| cycle | packets | late (target) | late, echo before + after (same run) | late / echo "
+        "| latency p50 / p99 / max | p99 / cycle | RTT p50 / p99 | RTT p99 / echo p99 "
+        "| viewpoint tracking error (target 0.01 deg) | paused cycles | load avg (1 min) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         plan = tmp / "plan.json"
         plan.write_text(model.model_dump_json())
         for cycle in (12, 4):
-            r = _stream(cycle, plan, tmp, vps)
-            echo = _echo(cycle, tmp)
-            target = "0" if cycle == 12 else "< 0.1 %"
-            late_pct = 100 * r["late"] / max(r["cycles"], 1)
-            lines.append(
-                f"| {cycle} ms | {r['cycles']:.0f}{'' if r['ok'] else ' (did not finish)'} | "
-                f"{r['late']:.0f} = {late_pct:.3f} % ({target}) | "
-                f"{r['p50']:.3f} / {r['p99']:.3f} / {r['max']:.2f} ms | {r['p99'] / cycle:.3f} | "
-                f"{r['rtt_p50']:.3f} / {r['rtt_p99']:.3f} ms | "
-                f"{r['rtt_p99'] / max(float(echo['rtt_p99_ms']), 1e-6):.2f} "  # type: ignore[arg-type]
-                f"(echo {float(echo['rtt_p99_ms']):.3f} ms, late {echo['late']}) | "  # type: ignore[arg-type]
-                f"{r['track_deg']:.2e} deg = {r['track_deg'] / 0.01:.3f} x target | "
-                f"{r['paused']:.0f} |"
-            )
+            lines.append(_row(cycle, plan, tmp, vps))
     return "\n".join(lines) + "\n"
+
+
+def _row(cycle: int, plan: Path, tmp: Path, vps: list[np.ndarray]) -> str:
+    """One cycle's row: the echo just before and just after the stream (the machine's load
+    changes; bracketing keeps the reference in the same minutes)."""
+    load0 = os.getloadavg()[0]
+    before = _echo(cycle, tmp)
+    r = _stream(cycle, plan, tmp, vps)
+    after = _echo(cycle, tmp)
+    load1 = os.getloadavg()[0]
+    e_late = float(before["late"]) + float(after["late"])  # type: ignore[arg-type]
+    e_cycles = max(float(before["cycles"]) + float(after["cycles"]), 1.0)  # type: ignore[arg-type]
+    e_pct = 100 * e_late / e_cycles
+    e_p99 = max(float(before["rtt_p99_ms"]), float(after["rtt_p99_ms"]), 1e-6)  # type: ignore[arg-type]
+    target = "0" if cycle == 12 else "<= echo"
+    late_pct = 100 * r["late"] / max(r["cycles"], 1)
+    ratio = f"{late_pct / e_pct:.2f}" if e_pct > 0 else ("1.00" if late_pct == 0 else "inf")
+    return (
+        f"| {cycle} ms | {r['cycles']:.0f}{'' if r['ok'] else ' (did not finish)'} | "
+        f"{r['late']:.0f} = {late_pct:.3f} % ({target}) | "
+        f"{e_late:.0f} of {e_cycles:.0f} = {e_pct:.3f} % | {ratio} | "
+        f"{r['p50']:.3f} / {r['p99']:.3f} / {r['max']:.2f} ms | {r['p99'] / cycle:.3f} | "
+        f"{r['rtt_p50']:.3f} / {r['rtt_p99']:.3f} ms | {r['rtt_p99'] / e_p99:.2f} "
+        f"(echo {e_p99:.3f} ms) | "
+        f"{r['track_deg']:.2e} deg = {r['track_deg'] / 0.01:.3f} x target | "
+        f"{r['paused']:.0f} | {load0:.1f} -> {load1:.1f} |"
+    )

@@ -86,7 +86,12 @@ class RsiAdapter:
             if self.on_bound is not None:
                 self.on_bound(sock.getsockname())
             gc.collect()
-            gc.freeze()  # old objects out of the collector's way: shorter pauses mid-stream
+            gc.freeze()  # old objects out of the collector's way
+            # and no full collection mid-stream: the log grows by a tracked tuple per cycle, so
+            # one would walk all of them in one cycle (milliseconds at 4 ms); the young
+            # generations are still collected (other threads of a service keep running)
+            thresholds = gc.get_threshold()
+            gc.set_threshold(thresholds[0], thresholds[1], 1 << 30)
             try:
                 first = self._first_packet(sock, cancelled)
                 if first is None:
@@ -94,6 +99,7 @@ class RsiAdapter:
                     return streamer.report()
                 self._serve(sock, streamer, first)
             finally:
+                gc.set_threshold(*thresholds)
                 gc.unfreeze()
         return streamer.finish()
 

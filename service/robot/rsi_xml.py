@@ -37,6 +37,7 @@ __all__ = [
     "SenPacket",
     "format_rob",
     "format_sen",
+    "outputs_text",
     "parse_rob",
     "parse_sen",
 ]
@@ -155,28 +156,37 @@ def parse_rob(data: bytes) -> RobPacket:
     )
 
 
+_AXES_FMT = " ".join(f'{a}="%.6f"' for a in _AXES)  # one formatting call per packet
+
+
 def _axes_attrs(q_rad: np.ndarray) -> str:
-    deg = np.degrees(q_rad)
-    return " ".join(f'{a}="{d:.6f}"' for a, d in zip(_AXES, deg.tolist(), strict=True))
+    return _AXES_FMT % tuple(np.degrees(q_rad).tolist())
 
 
-def format_sen(
-    ipoc: int,
-    ak_rad: np.ndarray,
-    sen_type: str = "ImFree",
-    outputs: dict[str, dict[str, str]] | None = None,
-) -> bytes:
-    """Our answer: ``<Sen Type=..>`` with ``<AK>`` (degrees), extra tags, the echoed IPOC.
-
-    ``outputs`` maps a tag to its attributes (``{"Out": {"O1": "1"}}``) or, under the key
-    ``""``, plain text tags (``{"": {"Finished": "1"}}`` gives ``<Finished>1</Finished>``).
-    """
+def outputs_text(outputs: dict[str, dict[str, str]] | None) -> str:
+    """The extra tags of an answer (see ``format_sen``), as text."""
     extra = ""
     for tag, attrs in (outputs or {}).items():
         if tag:
             extra += f"<{tag} " + " ".join(f'{k}="{v}"' for k, v in attrs.items()) + "/>"
         else:
             extra += "".join(f"<{k}>{v}</{k}>" for k, v in attrs.items())
+    return extra
+
+
+def format_sen(
+    ipoc: int,
+    ak_rad: np.ndarray,
+    sen_type: str = "ImFree",
+    outputs: dict[str, dict[str, str]] | str | None = None,
+) -> bytes:
+    """Our answer: ``<Sen Type=..>`` with ``<AK>`` (degrees), extra tags, the echoed IPOC.
+
+    ``outputs`` maps a tag to its attributes (``{"Out": {"O1": "1"}}``) or, under the key
+    ``""``, plain text tags (``{"": {"Finished": "1"}}`` gives ``<Finished>1</Finished>``);
+    or it is that text already (``outputs_text``: the streamer formats each layout once).
+    """
+    extra = outputs if isinstance(outputs, str) else outputs_text(outputs)
     return (
         f'<Sen Type="{sen_type}"><AK {_axes_attrs(ak_rad)}/>{extra}<IPOC>{int(ipoc)}</IPOC></Sen>'
     ).encode()

@@ -5,8 +5,9 @@ stated or learned from the first packets (``service.robot.ipoc``; the robot hold
 it is learned). Every packet then says how many controller cycles passed (IPOC) and how many
 of our answers the controller missed (``Delay``); the controller held its set point in each
 of those, and ``service.robot.pacing`` picks the next command on the planned path so that the
-controller's set-point sequence keeps within the velocity and acceleration limits: after a
-hold it re-accelerates from rest along the path (never a jump, never a frozen clock mid-move).
+controller's set-point sequence keeps within the velocity, acceleration and jerk limits: after
+a hold it re-accelerates from rest along the path, jerk-limited (never a jump, never a frozen
+clock mid-move; each hold costs up to about a second: 0.8 s after the 30-packet burst).
 A burst shorter than the stale timeout (default: the controller's watchdog, 100 cycles) is
 resumed from.
 
@@ -45,7 +46,13 @@ from service.robot.ipoc import IpocClock, IpocMismatch
 from service.robot.limits_check import check_samples, cycle_grid
 from service.robot.pacing import PathPacer
 from service.robot.plan_sampler import PlanSampler
-from service.robot.rsi_xml import MalformedPacket, RobPacket, format_sen, parse_rob
+from service.robot.rsi_xml import (
+    MalformedPacket,
+    RobPacket,
+    format_sen,
+    outputs_text,
+    parse_rob,
+)
 
 __all__ = ["WARN_GAP_CYCLES", "RsiStreamer", "stale_timeout_s"]
 
@@ -110,6 +117,7 @@ class RsiStreamer:
         self._stop_wall: float | None = None
         self._vp_err: dict[int, float] = {}
         self._open_vp = -1
+        self._extra: dict[tuple[bool, bool, bool], str] = {}
 
     # -- set-up on the first packet ----------------------------------------------------------
     def _start(self, pkt: RobPacket, t_recv: float) -> None:
@@ -314,16 +322,22 @@ class RsiStreamer:
         self._rel_pending = self._rel + ak
         return ak
 
-    def _outputs(self, k: int) -> dict[str, dict[str, str]]:
-        out = self.options.outputs
-        outputs: dict[str, dict[str, str]] = {}
-        if out.enabled:
-            live = self._stop_wall is None  # after a stop lamp and camera are off
-            outputs[out.tag] = {out.lamp: "1" if live and self._lamp[k] else "0",
-                                out.camera: "1" if live and self._camera[k] else "0"}  # fmt: skip
-        if self.state in (_FINISHING, _DONE) and self.stop_reason == "completed":
-            outputs[""] = {self.options.finish_tag: "1"}  # never after a stop
-        return outputs
+    def _outputs(self, k: int) -> str:
+        """The answer's extra tags as text, each layout formatted once (the hot loop)."""
+        live = self._stop_wall is None  # after a stop lamp and camera are off
+        key = (live and bool(self._lamp[k]), live and bool(self._camera[k]),
+               self.state in (_FINISHING, _DONE) and self.stop_reason == "completed")  # fmt: skip
+        text = self._extra.get(key)
+        if text is None:
+            out = self.options.outputs
+            outputs: dict[str, dict[str, str]] = {}
+            if out.enabled:
+                outputs[out.tag] = {out.lamp: "1" if key[0] else "0",
+                                    out.camera: "1" if key[1] else "0"}  # fmt: skip
+            if key[2]:
+                outputs[""] = {self.options.finish_tag: "1"}  # never after a stop
+            text = self._extra[key] = outputs_text(outputs)
+        return text
 
     def mark_sent(self, t_send: float) -> None:
         """Record when the last answer left (same clock as ``t_recv``)."""
