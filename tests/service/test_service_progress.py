@@ -3,7 +3,8 @@
 The tracker is checked against a simulated run whose every stage takes its measured time
 times one speed factor (then the fraction is the elapsed share and the ETA the true rest,
 exactly), and a real inspection job through the API is polled: its fraction never drops,
-and from 20 % on its ETA is within a factor of 2 of the time the job really took to end.
+and from 20 % on its ETA is within a factor of 2 of the time the job really took to end at
+the load its stage table was measured at (a factor of 4 on a quieter machine).
 """
 
 from __future__ import annotations
