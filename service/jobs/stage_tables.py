@@ -49,25 +49,27 @@ INSPECTION_DEFAULT = StageTable(
 )  # fmt: skip
 
 # The quick plate of the service tests (40 samples, one tilt and roll, <= 4 views, no set
-# cover, 1 s sequencing): one run in a fresh process, load ~18 on 2 cores, 42.5 s.
+# cover, 1 s sequencing) on a warm worker: the third of three runs in one process (a fresh
+# process's first job also pays its imports and JIT-cache loads, 3.2 s of a 3.45 s
+# candidates stage there, which later jobs do not), load ~22 on 2 cores, 13.3 s.
 INSPECTION_QUICK = StageTable(
     "inspection",
     "python -m bench.bench_job_stages with tests/service/test_service_progress.py's "
-    "QUICK_INSPECTION, 1 run at load 18 on 2 cores (42.5 s)",
+    "QUICK_INSPECTION and runs=3 (the last, a warm worker), load 22 on 2 cores (13.3 s)",
     (
-        StageEntry("cell", 11.55),
-        StageEntry("coverage/candidates", 0.084),
-        StageEntry("coverage/reachability", 0.043),
-        StageEntry("coverage/candidates", 3.451),
-        StageEntry("coverage/reachability", 4.482, ((0.0, 0.0007), (0.1647, 0.1769),
-                   (0.3294, 0.3585), (0.4941, 0.5492), (0.6588, 0.6984), (0.8235, 0.8826))),
-        StageEntry("coverage/visibility", 0.355),
-        StageEntry("coverage/greedy", 0.079),
+        StageEntry("cell", 6.901),
+        StageEntry("coverage/candidates", 0.088),
+        StageEntry("coverage/reachability", 0.017),
+        StageEntry("coverage/candidates", 0.232),
+        StageEntry("coverage/reachability", 3.543, ((0.0, 0.0043), (0.1647, 0.1933),
+                   (0.3294, 0.3922), (0.4941, 0.5849), (0.6588, 0.7385), (0.8235, 0.8941))),
+        StageEntry("coverage/visibility", 0.371),
+        StageEntry("coverage/greedy", 0.051),
         StageEntry("coverage/setcover", 0.001),
-        StageEntry("motion/motion", 1.432, ((0.0, 0.2098), (0.05, 0.5182), (0.2625, 0.7195),
-                   (0.475, 0.8674), (0.6875, 0.9265), (0.92, 0.9775))),
-        StageEntry("artifacts", 1.996, ((0.0, 0.3818), (0.1667, 0.3964), (0.3333, 0.8194),
-                   (0.5, 0.8196), (0.6667, 0.8198), (0.8333, 0.8303))),
+        StageEntry("motion/motion", 0.457, ((0.0, 0.0991), (0.05, 0.1245), (0.2625, 0.2389),
+                   (0.475, 0.5975), (0.6875, 0.8656), (0.92, 0.9537))),
+        StageEntry("artifacts", 1.417, ((0.0, 0.3635), (0.1667, 0.3733), (0.3333, 0.8042),
+                   (0.5, 0.8045), (0.6667, 0.8047), (0.8333, 0.8286))),
     ),
 )  # fmt: skip
 
