@@ -25,6 +25,7 @@ from service.settings import Settings
 from service.store import JobStore, open_store
 from service.web.auth import create_api_key
 from tests.service.conftest import free_port
+from tests.service.verdict_oracle import recompute, verdict_of
 
 NS = "http://opcfoundation.org/UA/ISA95-JOBCONTROL_V2/"
 RECEIVER_TYPE, PROVIDER_TYPE = 1002, 1003  # the NodeSet's NodeIds
@@ -413,22 +414,39 @@ def test_an_inspection_job_order_ends_with_the_verdict_naming_the_defect(station
     states = [s for _, oid, s in seen if oid == "frame-1"]
     assert "Running" in states and states[-1] == "Ended"
     data = {p.ID: p for p in response.JobResponseData}
-    # the same job over REST: the job response carries its verdict and every criterion as
-    # REST states them (the quick demo's hidden delamination, now simulated in 3-D, is not
-    # found: the frame is rejected on its walls, not on the defect; issues 22 and 26 stay open)
     job = station.store.get_job(data["JobId"].Value.Value)
     assert job is not None and job.result is not None
     verdict = job.result["verdict"]
-    assert data["Verdict"].Value.Value == verdict["verdict"] == "rejected"
+    assert data["Verdict"].Value.Value == verdict["verdict"]
     for c in verdict["criteria"]:
         p = data[f"{c['scope']}/{c['criterion']}"]
         subs = {q.ID: q.Value.Value for q in p.Subparameters}
         assert subs["Outcome"] == c["outcome"], (c, subs)
+    # the verdict is the criteria recomputed from the job's own per-face maps by brute force
+    # (the quick demo's hidden delamination, simulated in 3-D, is not found: the frame is not
+    # rejected for it; its walls' low tail is within their scatter and a quick plan sees 20 %
+    # of the frame, so it needs review; issues 22 and 26 stay open)
+    outcomes = recompute(_map_artifact(station, job.id), job.request["criteria"])
+    assert outcomes == {c["criterion"]: c["outcome"] for c in verdict["criteria"]}
+    rejecting = {c["criterion"] for c in verdict["criteria"] if c["effect"] == "reject"}
+    assert verdict["verdict"] == verdict_of(outcomes, rejecting)
     assert job.result["trace"]["serial_number"] == "SN-F1"
     assert set(job.result["trace"]["input_hashes"]) == {"request", "part"}
     listed = station.store.list_jobs(state=None, kind=None, before_seq=None, limit=10,
                                      serial_number="SN-F1")  # fmt: skip
     assert [j.id for j in listed] == [job.id]
+
+
+def _map_artifact(st: Station, job_id: str) -> dict[str, Any]:
+    """The job's ``inspection_map.npz`` artifact (its per-face maps) as arrays."""
+    import io
+
+    import numpy as np
+
+    art = next(a for a in st.store.artifacts(job_id) if a.name == "inspection_map.npz")
+    data = (st.settings.data_dir / art.path).read_bytes()
+    with np.load(io.BytesIO(data)) as z:
+        return {k: z[k] for k in z.files}
 
 
 def _plate_stl() -> bytes:
@@ -489,5 +507,10 @@ def test_an_inspection_job_order_runs_a_part_uploaded_over_rest(station: Station
     assert job["request"]["part"] == {"part_id": part_id}
     assert job["request"]["twin_defect"] is False and job["request"]["femu"] is False
     assert summary["part"]["sha256"] == part_id and summary["part"]["faces"] == n_faces
-    assert _data(response)["Verdict"] == job["result"]["verdict"]["verdict"]
+    verdict = job["result"]["verdict"]
+    assert _data(response)["Verdict"] == verdict["verdict"]
     assert job["result"]["trace"]["serial_number"] == "SN-P1"
+    outcomes = recompute(_map_artifact(station, job_id), job["request"]["criteria"])
+    assert outcomes == {c["criterion"]: c["outcome"] for c in verdict["criteria"]}
+    # the twin's plate is sound and 3 mm everywhere: its walls read within the limits
+    assert outcomes["min_wall_fraction"] == outcomes["max_wall_fraction"] == "pass"

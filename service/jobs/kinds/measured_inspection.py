@@ -10,6 +10,7 @@ trajectory) becomes the job's artifacts.
 from __future__ import annotations
 
 import hashlib
+import io
 import tempfile
 from dataclasses import replace
 from importlib.metadata import version
@@ -32,8 +33,10 @@ from service.jobs.trace import request_hash
 from service.virtual.demo import run_demo
 from service.virtual.demo.part_inspection import PartInspection, inspect_part
 from service.virtual.demo.virtual import DemoResult
+from service.virtual.twin.inspect import VirtualInspection
+from service.virtual.verdict import inspection_map
 
-__all__ = ["KIND", "input_hashes", "run"]
+__all__ = ["KIND", "input_hashes", "map_npz", "run"]
 
 _MEDIA = {".json": "application/json", ".html": "text/html", ".png": "image/png",
           ".glb": "model/gltf-binary", ".csv": "text/csv"}  # fmt: skip
@@ -76,6 +79,18 @@ def _inspect(
     )
 
 
+def map_npz(part: Part, vi: VirtualInspection) -> bytes:
+    """``inspection_map.npz``: the per-face maps the verdict was judged on (SI, part frame):
+    areas_m2, centres_m, labels (index into label_names), nominal_m, wall_m (NaN unresolved),
+    seen, defect; so a client can recompute every criterion."""
+    m = inspection_map(part, vi.face_thickness_m, vi.mesh_map.face_view, vi.face_defect)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, areas_m2=m.face_areas_m2, centres_m=m.face_centres_m,
+                        labels=m.face_labels, label_names=np.array(m.label_names),
+                        nominal_m=m.nominal_m, wall_m=m.wall_m, seen=m.seen, defect=m.defect)  # fmt: skip
+    return buf.getvalue()
+
+
 def run(request: MeasuredInspectionJobRequest, ctx: JobContext) -> MeasuredInspectionResultModel:
     with tempfile.TemporaryDirectory(prefix="thermoplan-inspection-") as tmp:
         out = Path(tmp)
@@ -87,6 +102,7 @@ def run(request: MeasuredInspectionJobRequest, ctx: JobContext) -> MeasuredInspe
     assert result.verdict is not None and result.inspection is not None
     plan, vi = result.plan, result.inspection
     part = plan.cell.part
+    ctx.add_artifact("inspection_map.npz", "application/octet-stream", map_npz(part, vi))
     called = float(np.asarray(part.mesh.area_faces)[vi.face_defect].sum())
     figures = MeasuredInspectionFiguresModel(
         viewpoints=len(plan.coverage.viewpoints),
