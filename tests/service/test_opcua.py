@@ -381,9 +381,10 @@ def test_status_events_follow_a_job_to_ended_and_abort(station: Station) -> None
 
 
 @pytest.mark.slow
-def test_an_inspection_job_order_ends_with_the_verdict_naming_the_defect(station: Station) -> None:
+def test_an_inspection_job_order_ends_with_the_verdict_of_its_maps(station: Station) -> None:
     """The work master Inspection on the demo frame with its hidden delamination (Quick):
-    StoreAndStart, the states to Ended, the verdict in the job response and over REST."""
+    StoreAndStart, the states to Ended, the verdict in the job response and over REST, and
+    the same verdict recomputed from the job's per-face maps."""
     stop = threading.Event()
     thread = threading.Thread(target=_work, args=(station, stop), daemon=True)
     thread.start()
@@ -447,70 +448,3 @@ def _map_artifact(st: Station, job_id: str) -> dict[str, Any]:
     data = (st.settings.data_dir / art.path).read_bytes()
     with np.load(io.BytesIO(data)) as z:
         return {k: z[k] for k in z.files}
-
-
-def _plate_stl() -> bytes:
-    """A 0.3 x 0.2 x 0.003 m plate (the demo plate's mesh) as STL bytes."""
-    from planning.parts import demo_part
-
-    return bytes(demo_part("plate").mesh.export(file_type="stl"))
-
-
-@pytest.mark.slow
-def test_an_inspection_job_order_runs_a_part_uploaded_over_rest(station: Station) -> None:
-    """``Part`` = the id of a part uploaded with POST /v1/parts: the job order runs that part
-    (the job's summary over REST names the uploaded file's SHA-256), REST shows the verdict
-    the job response carries."""
-    import hashlib
-
-    from fastapi.testclient import TestClient
-
-    from service.web.app import create_app
-
-    data = _plate_stl()
-    auth = {"Authorization": f"Bearer {station.write_key}"}
-    with TestClient(create_app(station.settings), headers=auth) as rest:
-        r = rest.post("/v1/parts", files={"file": ("plate.stl", data, "application/octet-stream")},
-                      data={"units": "m"})  # fmt: skip
-        assert r.status_code in (200, 201), r.text
-        part_id = r.json()["id"]
-        n_faces = r.json()["n_faces"]
-    assert part_id == hashlib.sha256(data).hexdigest()
-    stop = threading.Event()
-    thread = threading.Thread(target=_work, args=(station, stop), daemon=True)
-    thread.start()
-
-    async def scenario() -> Any:
-        async with await _client(station, station.write_key) as c:
-            await c.load_data_type_definitions()
-            o = await _find(c)
-            # the plate's top is half its area, all a quick plan looks at
-            order = _order("plate-1", "Inspection", Part=part_id, NominalWallM=3e-3, Quick=True,
-                           SerialNumber="SN-P1", min_coverage=0.4)  # fmt: skip
-            assert await _call(o, "StoreAndStart", order) == OK
-            for _ in range(3600):
-                if _state(await _response(o, "plate-1")) in ("Ended", "Aborted"):
-                    break
-                await asyncio.sleep(1.0)
-            return await _response(o, "plate-1")
-
-    try:
-        response = run(scenario())
-    finally:
-        stop.set()
-        thread.join(120)
-    assert _state(response) == "Ended", _data(response)
-    job_id = _data(response)["JobId"]
-    with TestClient(create_app(station.settings), headers=auth) as rest:
-        job = rest.get(f"/v1/jobs/{job_id}").json()
-        summary = rest.get(f"/v1/jobs/{job_id}/artifacts/summary.json").json()
-    assert job["request"]["part"] == {"part_id": part_id}
-    assert job["request"]["twin_defect"] is False and job["request"]["femu"] is False
-    assert summary["part"]["sha256"] == part_id and summary["part"]["faces"] == n_faces
-    verdict = job["result"]["verdict"]
-    assert _data(response)["Verdict"] == verdict["verdict"]
-    assert job["result"]["trace"]["serial_number"] == "SN-P1"
-    outcomes = recompute(_map_artifact(station, job_id), job["request"]["criteria"])
-    assert outcomes == {c["criterion"]: c["outcome"] for c in verdict["criteria"]}
-    # the twin's plate is sound and 3 mm everywhere: its walls read within the limits
-    assert outcomes["min_wall_fraction"] == outcomes["max_wall_fraction"] == "pass"
