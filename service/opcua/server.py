@@ -93,7 +93,7 @@ class JobControlServer:
         self._views: dict[str, book.OrderView] = {}
         self._wake = asyncio.Event()
         self._touched: set[str] = set()  # orders a method changed since the last poll
-        self._cache: dict[str, tuple[Any, Any]] = {}  # order id -> its two list entries
+        self._cache: dict[str, tuple[object, object]] = {}  # order id -> its two list entries
         self._watcher: asyncio.Task[None] | None = None
         self._events: Any = None
 
@@ -270,7 +270,7 @@ class JobControlServer:
                 out.append(book.view_of(v.body, self.store.get_job(v.body["job_id"])))
         return out
 
-    def _structures(self, idx: int, v: book.OrderView, changed: bool) -> tuple[Any, Any]:
+    def _structures(self, idx: int, v: book.OrderView, changed: bool) -> tuple[object, object]:
         """(JobOrderList entry, JobOrderResponseList entry) of ``v``, built again only when
         its state changed (each list holds every order: rebuilding all per change is O(n))."""
         oid = v.body["job_order_id"]
