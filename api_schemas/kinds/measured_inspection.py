@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from api_schemas.common import Frozen
 from api_schemas.kinds._base import JobRequestBase
 from api_schemas.parts import StoredPartRef
+from api_schemas.rules import all_of, given
 from api_schemas.traceability import TraceModel
 from api_schemas.verdict import AcceptanceCriteriaModel, VerdictModel
 
@@ -25,9 +26,22 @@ __all__ = [
     "MeasuredInspectionResultModel",
 ]
 
+# A stored part (an object) needs its nominal wall and takes no frame-only step; the frame
+# (the string, or no part: its default) states its walls itself.
+_STORED_PART = {
+    "if": {"required": ["part"], "properties": {"part": {"type": "object"}}},
+    "then": {
+        "allOf": [given("nominal_wall_m")],
+        "properties": {"twin_defect": {"not": {"const": True}}, "femu": {"not": {"const": True}}},
+    },
+    "else": {"properties": {"nominal_wall_m": {"type": "null"}}},
+}
+
 
 class MeasuredInspectionJobRequest(JobRequestBase):
     """`kind = measured_inspection`: plan, execute, analyse, map and judge one part."""
+
+    model_config = ConfigDict(json_schema_extra=all_of(_STORED_PART))
 
     kind: Literal["measured_inspection"]
     part: Literal["bicycle-frame"] | StoredPartRef = Field(

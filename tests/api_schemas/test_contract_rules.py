@@ -28,6 +28,7 @@ from api_schemas.kinds.calibration import CalibrationJobRequest, HandEyePairsMod
 from api_schemas.kinds.coverage import CoverageJobRequest
 from api_schemas.kinds.femu import FemuSpecModel
 from api_schemas.kinds.inspection import InspectionJobRequest
+from api_schemas.kinds.measured_inspection import MeasuredInspectionJobRequest
 from api_schemas.motion import TransitionOptionsModel
 from api_schemas.parts import BoxSelectorModel, NominalRegionModel, PlaneSelectorModel
 from api_schemas.robot import CellSpecModel
@@ -53,6 +54,7 @@ def _femu(**fields: Any) -> dict[str, Any]:
     return {"laminate": _LAM, **fields}
 
 
+_STORED = {"part_id": "0" * 64}
 _DESIGN = {"mode": "design", "parameters": {"power_w": [100, 500]}, "target_thickness_m": 2e-3}
 _MATERIAL = {"mode": "material", "parameters": {"h_w_m2k": [1, 20]}}
 
@@ -147,6 +149,21 @@ STATED: list[tuple[type[BaseModel], list[dict[str, Any]], list[dict[str, Any]]]]
         [{}, {"excitation": {"footprint": {"kind": "beam"}}}],
         [{"excitation": {"absorbed_flux_w_m2": 100.0}},
          {"excitation": {"footprint": {"kind": "gaussian"}}}],
+    ),
+    (
+        MeasuredInspectionJobRequest,
+        [{"kind": "measured_inspection"},
+         {"kind": "measured_inspection", "part": "bicycle-frame", "nominal_wall_m": None},
+         {"kind": "measured_inspection", "part": _STORED, "nominal_wall_m": 2e-3},
+         {"kind": "measured_inspection", "part": _STORED, "nominal_wall_m": 2e-3,
+          "twin_defect": False, "femu": False}],
+        [{"kind": "measured_inspection", "part": _STORED},
+         {"kind": "measured_inspection", "part": _STORED, "nominal_wall_m": None},
+         {"kind": "measured_inspection", "part": _STORED, "nominal_wall_m": 2e-3,
+          "twin_defect": True},
+         {"kind": "measured_inspection", "part": _STORED, "nominal_wall_m": 2e-3, "femu": True},
+         {"kind": "measured_inspection", "nominal_wall_m": 2e-3},
+         {"kind": "measured_inspection", "part": "bicycle-frame", "nominal_wall_m": 2e-3}],
     ),
 ]  # fmt: skip
 
