@@ -172,31 +172,47 @@ def _block_terms(
     zc = np.clip(z, grid[0], grid[-1])
     j = np.clip(np.searchsorted(grid, zc) - 1, 0, grid.size - 2)
     t = ((zc - grid[j]) / (grid[j + 1] - grid[j]))[:, None]
-    g = (1.0 - t) * curves[j] + t * curves[j + 1]
-    dg = (curves[j + 1] - curves[j]) / (grid[j + 1] - grid[j])[:, None]
+    # The (p, n) terms in place (the same arithmetic as the plain expressions, a third of
+    # the (p, n) temporaries: this was the adequacy check's largest cost on a twin view).
+    lo, hi = curves[j], curves[j + 1]
+    g = (1.0 - t) * lo
+    g += t * hi
+    dg = np.subtract(hi, lo, out=hi)
+    dg /= (grid[j + 1] - grid[j])[:, None]
     # Relative to the model, sample by sample: the ratio T / g is the pixel's unknown
     # energy wherever the model holds, so its spread is the misfit (uniform in time, so
     # the late frames, where losses and lateral flow show, count as much as the peak).
     late = g > 1e-9 * g.max(axis=1, keepdims=True)
+    early = ~late
     safe = np.where(late, g, 1.0)
     # Means over the late samples: sums with 0 elsewhere over their count, which is what
     # nanmean of NaN-elsewhere arrays computes (same values), without its NaN passes.
     count = late.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(late, data / safe, 0.0)
-        a = ratio.sum(axis=1) / count
-        rel = np.where(late, ratio / a[:, None] - 1.0, 0.0)
-        rel_noise = noise[:, None] / np.abs(a[:, None] * safe)
-        misfit = np.sqrt((rel * rel).sum(axis=1) / count)
-        noise_rms = np.sqrt((np.where(late, rel_noise, 0.0) ** 2).sum(axis=1) / count)
-    m = np.where(late, a[:, None] * g, 0.0)
-    r = np.where(late, data - m, 0.0)
+        rel = np.divide(data, safe)
+        np.copyto(rel, 0.0, where=early)
+        a = rel.sum(axis=1) / count  # the ratio's mean
+        rel /= a[:, None]
+        rel -= 1.0
+        np.copyto(rel, 0.0, where=early)
+        misfit = np.sqrt(np.multiply(rel, rel, out=rel).sum(axis=1) / count)
+        rel_noise = np.abs(np.multiply(a[:, None], safe, out=safe), out=safe)
+        np.divide(noise[:, None], rel_noise, out=rel_noise)
+        np.copyto(rel_noise, 0.0, where=early)
+        np.multiply(rel_noise, rel_noise, out=rel_noise)
+        noise_rms = np.sqrt(rel_noise.sum(axis=1) / count)
+    m = np.multiply(a[:, None], g, out=g)
+    np.copyto(m, 0.0, where=early)
+    r = np.subtract(data, m, out=rel)
+    np.copyto(r, 0.0, where=early)
     k = int(bins.max()) + 1
     onehot = np.zeros((bins.size, k))
     onehot[np.arange(bins.size), bins] = 1.0
-    sens = np.where(late, a[:, None] * dg, 0.0)
+    sens = np.multiply(a[:, None], dg, out=dg)
+    np.copyto(sens, 0.0, where=early)
     gg = np.einsum("ij,ij->i", m, m)
-    sens_perp = sens - (np.einsum("ij,ij->i", sens, m) / np.where(gg > 0, gg, 1.0))[:, None] * m
+    along = (np.einsum("ij,ij->i", sens, m) / np.where(gg > 0, gg, 1.0))[:, None] * m
+    sens_perp = np.subtract(sens, along, out=sens)
     return _Block(
         misfit=misfit,
         amplitude=a,

@@ -65,13 +65,15 @@ def phase_noise(phase: np.ndarray) -> np.ndarray:
         d = np.diff(phase, axis=1)
     else:
         return np.zeros(phase.shape[0])
+    if d.dtype.kind != "f":
+        d = d.astype(np.float64)
     # |angle(exp(i d))| without the complex round trip (the same to float round-off, in d's
     # dtype, several times faster): |d| modulo 2 pi, folded onto [0, pi]
     two_pi = np.asarray(2.0 * np.pi, dtype=d.dtype)
-    a = np.abs(d.reshape(phase.shape[0], -1))
+    a = np.abs(d.reshape(phase.shape[0], -1), out=d.reshape(phase.shape[0], -1))
     if a.size and float(a.max()) >= two_pi:  # PPT phases lie in [-pi, pi]: never here
         a = np.mod(a, two_pi)
-    a = np.minimum(a, two_pi - a)
+    a = np.minimum(a, two_pi - a, out=a)
     return np.asarray(np.median(a, axis=1) / (0.6745 * np.sqrt(2.0)))
 
 
