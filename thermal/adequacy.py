@@ -90,11 +90,12 @@ def temporal_noise(frames: np.ndarray) -> np.ndarray:
     return out
 
 
-def signal_to_noise(frames: np.ndarray) -> np.ndarray:
+def signal_to_noise(frames: np.ndarray, noise_k: np.ndarray | None = None) -> np.ndarray:
     """Largest 5-frame mean of the rise over the temporal noise, (h, w) float64.
 
-    ``frames`` (n, h, w) K is the rise above the cold frames (n >= 5). By chunks of rows (the
-    cumulative sums of the whole record in float64 were 6x its float32 size).
+    ``frames`` (n, h, w) K is the rise above the cold frames (n >= 5); ``noise_k`` (h, w) K
+    its :func:`temporal_noise` when already computed. By chunks of rows (the cumulative sums
+    of the whole record in float64 were 6x its float32 size).
     """
     if frames.shape[0] < _SIGNAL_FRAMES:
         raise AnalysisError(f"the signal check needs >= {_SIGNAL_FRAMES} frames")
@@ -104,7 +105,8 @@ def signal_to_noise(frames: np.ndarray) -> np.ndarray:
         data = np.asarray(frames[:, r0 : r0 + rows.step], dtype=np.float64)
         c = np.cumsum(np.concatenate([np.zeros((1, *data.shape[1:])), data]), axis=0)
         means = (c[_SIGNAL_FRAMES:] - c[:-_SIGNAL_FRAMES]) * (1.0 / _SIGNAL_FRAMES)
-        out[r0 : r0 + data.shape[1]] = means.max(axis=0) / (_chunk_noise(data) + 1e-12)
+        rows_noise = _chunk_noise(data) if noise_k is None else noise_k[r0 : r0 + data.shape[1]]
+        out[r0 : r0 + data.shape[1]] = means.max(axis=0) / (rows_noise + 1e-12)
     return out
 
 
@@ -284,8 +286,10 @@ def _pixel_terms(
     curves: np.ndarray,
     bins: np.ndarray,
     noise_factor: float,
+    noise_k: np.ndarray | None = None,
 ) -> _PixelTerms:
-    """The per-pixel terms block by block (bounded float64 copies of the record)."""
+    """The per-pixel terms block by block (bounded float64 copies of the record); the
+    temporal noise (p,) from ``noise_k`` when given (the same frames' :func:`temporal_noise`)."""
     k = int(bins.max()) + 1
     misfit, amp = np.full(z.size, np.nan), np.full(z.size, np.nan)
     noise = np.zeros(z.size)
@@ -296,8 +300,11 @@ def _pixel_terms(
         sl = slice(i0, min(i0 + _PIXELS_PER_BLOCK, z.size))
         # (p, n), time contiguous: the medians and row reductions below run along it
         block = np.ascontiguousarray(np.asarray(flat[:, sl], dtype=np.float64).T)
-        d2 = np.diff(block, 2, axis=1)
-        noise[sl] = 1.4826 * np.median(np.abs(d2), axis=1) / np.sqrt(6.0)
+        if noise_k is None:
+            d2 = np.diff(block, 2, axis=1)
+            noise[sl] = 1.4826 * np.median(np.abs(d2), axis=1) / np.sqrt(6.0)
+        else:
+            noise[sl] = noise_k[sl]
         ok = np.isfinite(z[sl])
         if not ok.any():
             continue
@@ -322,6 +329,7 @@ def model_adequacy(
     pool_px: int = POOL_PX,
     false_accept: float = FALSE_ACCEPT,
     cold_frames: int | None = None,
+    noise_k: np.ndarray | None = None,
 ) -> Adequacy:
     """Check every pixel with a finite thickness (see the module docstring).
 
@@ -347,6 +355,8 @@ def model_adequacy(
         Probability that the pooled test accepts a model missing by ``max_misfit``.
     cold_frames : int, optional
         Cold frames averaged into the subtracted level (their noise is shared by all frames).
+    noise_k : ndarray, shape (h, w), optional
+        :func:`temporal_noise` of ``frames`` when the caller has it (not computed again).
     """
     n, h, w = frames.shape
     grid = np.asarray(grid_m, dtype=np.float64)
@@ -358,7 +368,8 @@ def model_adequacy(
     bins = _time_bins(n)
     k = int(bins.max()) + 1
     z = thickness_m.reshape(-1)
-    t = _pixel_terms(frames.reshape(n, -1), z, grid, curves, bins, noise_factor)
+    known = None if noise_k is None else np.asarray(noise_k, dtype=np.float64).reshape(-1)
+    t = _pixel_terms(frames.reshape(n, -1), z, grid, curves, bins, noise_factor, known)
     misfit, amp, noise, above_noise = t.misfit, t.amplitude, t.noise, t.above_noise
     resid, model, model_norm, sens_norm = t.resid, t.model, t.model_norm, t.sens_norm
     has_z = np.isfinite(z)

@@ -23,7 +23,13 @@ from scipy import ndimage
 from api_schemas.analysis import (
     AnalysisOptionsModel,
 )
-from thermal.adequacy import MIN_SNR, Adequacy, model_adequacy, signal_to_noise
+from thermal.adequacy import (
+    MIN_SNR,
+    Adequacy,
+    model_adequacy,
+    signal_to_noise,
+    temporal_noise,
+)
 from thermal.analysis_maps import (
     beyond_window,
     blind_thickness_map,
@@ -171,6 +177,7 @@ class _Setup:
     f_max_hz: float
     cool: int  # first frame of the cooling inside the window (0: the window is the cooling)
     signal: np.ndarray  # (h, w) bool: the rise is above the pixel's noise (thermal.adequacy)
+    noise: np.ndarray  # (h, w) K: the whole window's temporal noise (thermal.adequacy)
 
 
 def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
@@ -195,9 +202,10 @@ def _setup(thermogram: Thermogram, opts: AnalysisOptionsModel) -> _Setup:
     cool = seq.pulse.end_index - seq.pulse.start_index if window == "from_pulse_start" else 0
     if seq.frames.shape[0] - cool < 8:
         cool = 0
-    signal = signal_to_noise(seq.frames) >= MIN_SNR
+    noise = temporal_noise(seq.frames)  # the signal check's, and the adequacy check's
+    signal = signal_to_noise(seq.frames, noise) >= MIN_SNR
     ext = resolved_extension(opts, window)
-    return _Setup(opts, heating, window, ext, seq, c1, f_max, cool, signal)
+    return _Setup(opts, heating, window, ext, seq, c1, f_max, cool, signal, noise)
 
 
 # Slope images start this many pulse lengths after the heating start: before, the slope
@@ -345,6 +353,7 @@ def _checked(
         grid,
         max_misfit=opts.max_misfit,
         cold_frames=seq.cold_frames_used,
+        noise_k=su.noise if su.cool == 0 else None,  # the same frames: computed once
     )
     if adequacy.sigma_m is not None:
         sigma = adequacy.sigma_m if tm.std_m is None else np.fmax(adequacy.sigma_m, tm.std_m)
