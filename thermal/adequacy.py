@@ -90,11 +90,12 @@ def temporal_noise(frames: np.ndarray) -> np.ndarray:
     return out
 
 
-def signal_to_noise(frames: np.ndarray) -> np.ndarray:
+def signal_to_noise(frames: np.ndarray, noise_k: np.ndarray | None = None) -> np.ndarray:
     """Largest 5-frame mean of the rise over the temporal noise, (h, w) float64.
 
-    ``frames`` (n, h, w) K is the rise above the cold frames (n >= 5). By chunks of rows (the
-    cumulative sums of the whole record in float64 were 6x its float32 size).
+    ``frames`` (n, h, w) K is the rise above the cold frames (n >= 5); ``noise_k`` (h, w) K
+    its :func:`temporal_noise` when already computed. By chunks of rows (the cumulative sums
+    of the whole record in float64 were 6x its float32 size).
     """
     if frames.shape[0] < _SIGNAL_FRAMES:
         raise AnalysisError(f"the signal check needs >= {_SIGNAL_FRAMES} frames")
@@ -104,7 +105,8 @@ def signal_to_noise(frames: np.ndarray) -> np.ndarray:
         data = np.asarray(frames[:, r0 : r0 + rows.step], dtype=np.float64)
         c = np.cumsum(np.concatenate([np.zeros((1, *data.shape[1:])), data]), axis=0)
         means = (c[_SIGNAL_FRAMES:] - c[:-_SIGNAL_FRAMES]) * (1.0 / _SIGNAL_FRAMES)
-        out[r0 : r0 + data.shape[1]] = means.max(axis=0) / (_chunk_noise(data) + 1e-12)
+        rows_noise = _chunk_noise(data) if noise_k is None else noise_k[r0 : r0 + data.shape[1]]
+        out[r0 : r0 + data.shape[1]] = means.max(axis=0) / (rows_noise + 1e-12)
     return out
 
 
@@ -172,31 +174,47 @@ def _block_terms(
     zc = np.clip(z, grid[0], grid[-1])
     j = np.clip(np.searchsorted(grid, zc) - 1, 0, grid.size - 2)
     t = ((zc - grid[j]) / (grid[j + 1] - grid[j]))[:, None]
-    g = (1.0 - t) * curves[j] + t * curves[j + 1]
-    dg = (curves[j + 1] - curves[j]) / (grid[j + 1] - grid[j])[:, None]
+    # The (p, n) terms in place (the same arithmetic as the plain expressions, a third of
+    # the (p, n) temporaries: this was the adequacy check's largest cost on a twin view).
+    lo, hi = curves[j], curves[j + 1]
+    g = (1.0 - t) * lo
+    g += t * hi
+    dg = np.subtract(hi, lo, out=hi)
+    dg /= (grid[j + 1] - grid[j])[:, None]
     # Relative to the model, sample by sample: the ratio T / g is the pixel's unknown
     # energy wherever the model holds, so its spread is the misfit (uniform in time, so
     # the late frames, where losses and lateral flow show, count as much as the peak).
     late = g > 1e-9 * g.max(axis=1, keepdims=True)
+    early = ~late
     safe = np.where(late, g, 1.0)
     # Means over the late samples: sums with 0 elsewhere over their count, which is what
     # nanmean of NaN-elsewhere arrays computes (same values), without its NaN passes.
     count = late.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(late, data / safe, 0.0)
-        a = ratio.sum(axis=1) / count
-        rel = np.where(late, ratio / a[:, None] - 1.0, 0.0)
-        rel_noise = noise[:, None] / np.abs(a[:, None] * safe)
-        misfit = np.sqrt((rel * rel).sum(axis=1) / count)
-        noise_rms = np.sqrt((np.where(late, rel_noise, 0.0) ** 2).sum(axis=1) / count)
-    m = np.where(late, a[:, None] * g, 0.0)
-    r = np.where(late, data - m, 0.0)
+        rel = np.divide(data, safe)
+        np.copyto(rel, 0.0, where=early)
+        a = rel.sum(axis=1) / count  # the ratio's mean
+        rel /= a[:, None]
+        rel -= 1.0
+        np.copyto(rel, 0.0, where=early)
+        misfit = np.sqrt(np.multiply(rel, rel, out=rel).sum(axis=1) / count)
+        rel_noise = np.abs(np.multiply(a[:, None], safe, out=safe), out=safe)
+        np.divide(noise[:, None], rel_noise, out=rel_noise)
+        np.copyto(rel_noise, 0.0, where=early)
+        np.multiply(rel_noise, rel_noise, out=rel_noise)
+        noise_rms = np.sqrt(rel_noise.sum(axis=1) / count)
+    m = np.multiply(a[:, None], g, out=g)
+    np.copyto(m, 0.0, where=early)
+    r = np.subtract(data, m, out=rel)
+    np.copyto(r, 0.0, where=early)
     k = int(bins.max()) + 1
     onehot = np.zeros((bins.size, k))
     onehot[np.arange(bins.size), bins] = 1.0
-    sens = np.where(late, a[:, None] * dg, 0.0)
+    sens = np.multiply(a[:, None], dg, out=dg)
+    np.copyto(sens, 0.0, where=early)
     gg = np.einsum("ij,ij->i", m, m)
-    sens_perp = sens - (np.einsum("ij,ij->i", sens, m) / np.where(gg > 0, gg, 1.0))[:, None] * m
+    along = (np.einsum("ij,ij->i", sens, m) / np.where(gg > 0, gg, 1.0))[:, None] * m
+    sens_perp = np.subtract(sens, along, out=sens)
     return _Block(
         misfit=misfit,
         amplitude=a,
@@ -268,8 +286,10 @@ def _pixel_terms(
     curves: np.ndarray,
     bins: np.ndarray,
     noise_factor: float,
+    noise_k: np.ndarray | None = None,
 ) -> _PixelTerms:
-    """The per-pixel terms block by block (bounded float64 copies of the record)."""
+    """The per-pixel terms block by block (bounded float64 copies of the record); the
+    temporal noise (p,) from ``noise_k`` when given (the same frames' :func:`temporal_noise`)."""
     k = int(bins.max()) + 1
     misfit, amp = np.full(z.size, np.nan), np.full(z.size, np.nan)
     noise = np.zeros(z.size)
@@ -280,8 +300,11 @@ def _pixel_terms(
         sl = slice(i0, min(i0 + _PIXELS_PER_BLOCK, z.size))
         # (p, n), time contiguous: the medians and row reductions below run along it
         block = np.ascontiguousarray(np.asarray(flat[:, sl], dtype=np.float64).T)
-        d2 = np.diff(block, 2, axis=1)
-        noise[sl] = 1.4826 * np.median(np.abs(d2), axis=1) / np.sqrt(6.0)
+        if noise_k is None:
+            d2 = np.diff(block, 2, axis=1)
+            noise[sl] = 1.4826 * np.median(np.abs(d2), axis=1) / np.sqrt(6.0)
+        else:
+            noise[sl] = noise_k[sl]
         ok = np.isfinite(z[sl])
         if not ok.any():
             continue
@@ -306,6 +329,7 @@ def model_adequacy(
     pool_px: int = POOL_PX,
     false_accept: float = FALSE_ACCEPT,
     cold_frames: int | None = None,
+    noise_k: np.ndarray | None = None,
 ) -> Adequacy:
     """Check every pixel with a finite thickness (see the module docstring).
 
@@ -331,6 +355,8 @@ def model_adequacy(
         Probability that the pooled test accepts a model missing by ``max_misfit``.
     cold_frames : int, optional
         Cold frames averaged into the subtracted level (their noise is shared by all frames).
+    noise_k : ndarray, shape (h, w), optional
+        :func:`temporal_noise` of ``frames`` when the caller has it (not computed again).
     """
     n, h, w = frames.shape
     grid = np.asarray(grid_m, dtype=np.float64)
@@ -342,7 +368,8 @@ def model_adequacy(
     bins = _time_bins(n)
     k = int(bins.max()) + 1
     z = thickness_m.reshape(-1)
-    t = _pixel_terms(frames.reshape(n, -1), z, grid, curves, bins, noise_factor)
+    known = None if noise_k is None else np.asarray(noise_k, dtype=np.float64).reshape(-1)
+    t = _pixel_terms(frames.reshape(n, -1), z, grid, curves, bins, noise_factor, known)
     misfit, amp, noise, above_noise = t.misfit, t.amplitude, t.noise, t.above_noise
     resid, model, model_norm, sens_norm = t.resid, t.model, t.model_norm, t.sens_norm
     has_z = np.isfinite(z)
