@@ -13,6 +13,7 @@ from typing import Any
 
 from planning.errors import PartError
 from planning.parts import Part, PartLimits, load_part
+from service.errors import JobInputError
 from service.settings import Settings
 from service.store import JobStore
 from service.store.blobs import BlobStore
@@ -45,12 +46,12 @@ def check_stored_part(store: JobStore, settings: Settings, part_id: str) -> dict
     ------
     PartError
         The mesh is invalid (the resource then says ``invalid`` with the reason).
-    KeyError
+    JobInputError
         No part ``part_id`` is stored.
     """
     rec = store.get_resource("part", part_id)
     if rec is None:
-        raise KeyError(part_id)
+        raise JobInputError(f"part_id: no part {part_id} is stored")
     body = dict(rec.body)
     path = BlobStore(settings.data_dir).path("part", part_id, body["file_type"])
     try:

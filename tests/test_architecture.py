@@ -87,22 +87,7 @@ def test_the_wing_rule_catches_an_upward_import(tmp_path: Path) -> None:
 # Deep imports left when this test was written, in files of other areas or past faces that do
 # not export the name yet (or whose face would import trimesh into a light command): each may
 # not spread, and must leave this list once it goes through a face.
-KNOWN_DEEP: dict[str, set[str]] = {
-    "service/cli/calibrate.py": {"planning.calibration.hand_eye"},
-    "service/cli/coverage.py": {"planning.parts.loading"},
-    "service/cli/femu.py": {"thermal.femu.problem"},
-    "service/cli/krl.py": {
-        "planning.export.krl",
-        "planning.export.krl_setups",
-        "planning.export.rsi_program",
-    },
-    "service/jobs/kinds/calibration.py": {"planning.calibration.hand_eye"},
-    "service/jobs/kinds/femu.py": {"thermal.femu.problem"},
-    "service/virtual/demo/design.py": {"thermal.femu.design_robust", "thermal.femu.problem"},
-    "service/virtual/demo/material.py": {"thermal.femu.material", "thermal.femu.problem"},
-    "service/virtual/report/setups.py": {"planning.export.krl_setups"},
-    "service/web/routers/parts.py": {"planning.parts.loading"},
-}
+KNOWN_DEEP: dict[str, set[str]] = {}
 
 
 def _module_path(module: str) -> Path:
@@ -176,7 +161,9 @@ def test_the_face_rule_catches_an_inner_module_and_an_unexported_name() -> None:
 # each must leave the list when it raises from its tree.
 PROTOCOL_RAISES = {
     ("api_schemas/__init__.py", "__getattr__", "AttributeError"),
+    ("planning/export/__init__.py", "__getattr__", "AttributeError"),
     ("planning/sequencing/__init__.py", "__getattr__", "AttributeError"),
+    ("thermal/femu/__init__.py", "__getattr__", "AttributeError"),
     ("service/web/middleware.py", "_canonical_default", "TypeError"),
     ("service/store/sql_base.py", "_columns", "NotImplementedError"),
     ("service/store/sql_base.py", "_connect", "NotImplementedError"),
@@ -186,8 +173,6 @@ KNOWN_BUILTIN_RAISES = {
     ("api_schemas/kinds/__init__.py", "kind_models", "RuntimeError"),
     ("planning/parts/demo.py", "<module>", "RuntimeError"),
     ("service/jobs/registry.py", "job_kinds", "RuntimeError"),
-    ("service/partcheck.py", "check_stored_part", "KeyError"),
-    ("service/virtual/demo/material.py", "reference_thermogram", "ValueError"),
 }
 _BUILTIN_ERRORS = {
     name

@@ -15,7 +15,7 @@ Errors raise :class:`CalibrationError` (a ``PlanningError``).
 """
 
 from planning.calibration.errors import CalibrationError
-from planning.calibration.hand_eye import calibrate_hand_eye, hand_eye_residuals
+from planning.calibration.hand_eye import calibrate_hand_eye, hand_eye_residuals, pairs_from_model
 from planning.calibration.intrinsics import (
     calibrate_camera,
     calibrate_from_points,
@@ -42,6 +42,7 @@ __all__ = [
     "face_value_uncertainty",
     "hand_eye_residuals",
     "mapping_sensitivity",
+    "pairs_from_model",
     "pattern_points",
     "render_target",
     "render_targets",

@@ -1,30 +1,63 @@
 """Plan exports, one writer per format, each in its own module:
 
-- ``krl``         KUKA KRL programs (``.src`` + ``.dat``)
-- ``trajectory``  joint-trajectory samples as CSV and JSON
-- ``glb``         part meshes with per-face colours as GLB
-- ``viewpoints``  the selected viewpoints as CSV
+- ``krl``          KUKA KRL programs (``.src`` + ``.dat``)
+- ``krl_setups``   one KRL program per setup, with the operator's instructions between them
+- ``rsi_program``  the controller side of RSI: the KRL program and the RSI context
+- ``trajectory``   joint-trajectory samples as CSV and JSON
+- ``glb``          part meshes with per-face colours as GLB
+- ``viewpoints``   the selected viewpoints as CSV
 
-Service code only stores what these return as job artifacts.
+Service code only stores what these return as job artifacts. Each name's module loads on
+first use (PEP 562): writing KRL needs neither trimesh nor the GLB writer.
 """
 
-from planning.export.glb import (
-    EMISSIVITY_SCALE,
-    NAN_GREY_SRGB,
-    ColourScale,
-    GlbExportError,
-    face_colours_srgb,
-    frustum_segments,
-    part_glb,
-    plan_camera_path,
-    plan_glb,
-    srgb_to_linear,
-    thickness_scale,
-    view_direction,
-)
-from planning.export.krl import KrlOptions, KrlProgram, motion_plan_krl
-from planning.export.trajectory import trajectory_csv, trajectory_json
-from planning.export.viewpoints import viewpoints_csv
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from planning.export.glb import (
+        EMISSIVITY_SCALE,
+        NAN_GREY_SRGB,
+        ColourScale,
+        GlbExportError,
+        face_colours_srgb,
+        frustum_segments,
+        part_glb,
+        plan_camera_path,
+        plan_glb,
+        srgb_to_linear,
+        thickness_scale,
+        view_direction,
+    )
+    from planning.export.krl import KrlOptions, KrlProgram, motion_plan_krl
+    from planning.export.krl_setups import SetupPlan, pose_frame_text, setups_krl
+    from planning.export.rsi_program import RsiProgramOptions, correction_limits_deg, rsi_program
+    from planning.export.trajectory import trajectory_csv, trajectory_json
+    from planning.export.viewpoints import viewpoints_csv
+
+_MODULE = {
+    **dict.fromkeys(
+        ("EMISSIVITY_SCALE", "NAN_GREY_SRGB", "ColourScale", "GlbExportError",
+         "face_colours_srgb", "frustum_segments", "part_glb", "plan_camera_path", "plan_glb",
+         "srgb_to_linear", "thickness_scale", "view_direction"), "glb"),
+    **dict.fromkeys(("KrlOptions", "KrlProgram", "motion_plan_krl"), "krl"),
+    **dict.fromkeys(("SetupPlan", "pose_frame_text", "setups_krl"), "krl_setups"),
+    **dict.fromkeys(("RsiProgramOptions", "correction_limits_deg", "rsi_program"), "rsi_program"),
+    **dict.fromkeys(("trajectory_csv", "trajectory_json"), "trajectory"),
+    "viewpoints_csv": "viewpoints",
+}  # fmt: skip
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'planning.export' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"planning.export.{module}"), name)
+    globals()[name] = value  # the next look-up is a plain attribute
+    return value
+
 
 __all__ = [
     "EMISSIVITY_SCALE",
@@ -33,12 +66,18 @@ __all__ = [
     "GlbExportError",
     "KrlOptions",
     "KrlProgram",
+    "RsiProgramOptions",
+    "SetupPlan",
+    "correction_limits_deg",
     "face_colours_srgb",
     "frustum_segments",
     "motion_plan_krl",
     "part_glb",
     "plan_camera_path",
     "plan_glb",
+    "pose_frame_text",
+    "rsi_program",
+    "setups_krl",
     "srgb_to_linear",
     "thickness_scale",
     "trajectory_csv",

@@ -19,7 +19,14 @@ from planning.parts.bicycle import FrameGeometry, TubeSpec, bicycle_frame, frame
 from planning.parts.cad import CadOptions
 from planning.parts.defects import Delamination, defect_faces, thermal_thickness_m
 from planning.parts.demo import DEMO_PARTS, demo_part, demo_part_names
-from planning.parts.loading import load_part, orient_outward, validate_mesh
+from planning.parts.loading import (
+    FILE_TYPES,
+    UNIT_SCALE,
+    load_part,
+    orient_outward,
+    precheck_part_bytes,
+    validate_mesh,
+)
 from planning.parts.part import Part, PartLimits
 from planning.parts.regions import apply_regions, load_regions, nominal_thickness
 from planning.parts.shapes import plate, tube
@@ -27,6 +34,8 @@ from planning.parts.shapes import plate, tube
 __all__ = [
     "BICYCLE_LABELS",
     "DEMO_PARTS",
+    "FILE_TYPES",
+    "UNIT_SCALE",
     "CadOptions",
     "Delamination",
     "FrameGeometry",
@@ -44,6 +53,7 @@ __all__ = [
     "nominal_thickness",
     "orient_outward",
     "plate",
+    "precheck_part_bytes",
     "thermal_thickness_m",
     "tube",
     "validate_mesh",

@@ -143,8 +143,7 @@ def _camera(
 
 
 def _hand_eye(pairs: Path, out: Path, methods: str | None, refine: bool) -> None:
-    from planning.calibration import CalibrationError, calibrate_hand_eye
-    from planning.calibration.hand_eye import pairs_from_model
+    from planning.calibration import CalibrationError, calibrate_hand_eye, pairs_from_model
 
     try:
         model = HandEyePairsModel.model_validate_json(pairs.read_text())

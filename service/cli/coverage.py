@@ -18,8 +18,7 @@ from planning.camera import Camera
 from planning.cell import Cell, build_cell
 from planning.coverage import CoverageResult, plan_setups
 from planning.errors import PartError, PlanningError
-from planning.parts import CadOptions, Part, load_part
-from planning.parts.loading import UNIT_SCALE
+from planning.parts import UNIT_SCALE, CadOptions, Part, load_part
 from planning.placement import place_part
 from planning.robot import load_robot
 from service.cli.inputs import PART_HELP, load_part_arg, read_model

@@ -24,7 +24,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from api_schemas.kinds.femu import FemuResultModel, FemuSpecModel
 from thermal.errors import ThermalError
-from thermal.femu.problem import convergence_png, run_femu
+from thermal.femu import convergence_png, run_femu
 from thermal.io import read_thermogram
 from thermal.thermogram import Thermogram
 

@@ -23,8 +23,7 @@ from service.cli.rsi_sim import _fail
 
 if TYPE_CHECKING:  # the command loads these on use (start-up)
     from api_schemas.motion import MotionPlanModel
-    from planning.export.krl import KrlOptions
-    from planning.export.rsi_program import RsiProgramOptions
+    from planning.export import KrlOptions, RsiProgramOptions
 
 __all__ = ["register"]
 
@@ -70,8 +69,7 @@ def register(app: typer.Typer) -> None:
         """Write the KRL program and the RSI program/context of a motion plan."""
         from api_schemas.motion import MotionPlanModel
         from planning.errors import PlanningError
-        from planning.export.krl import KrlOptions
-        from planning.export.rsi_program import RsiProgramOptions
+        from planning.export import KrlOptions, RsiProgramOptions
 
         try:
             text = plan.read_text()
@@ -100,8 +98,7 @@ def _plan_krl(
     summary (files, AXISCORR limits in degrees)."""
     from planning.cell import build_cell
     from planning.errors import PlanningError
-    from planning.export.krl import motion_plan_krl
-    from planning.export.rsi_program import correction_limits_deg, rsi_program
+    from planning.export import correction_limits_deg, motion_plan_krl, rsi_program
     from planning.motion import MotionPlan
     from planning.robot import load_robot
     from service.cli.inputs import load_part_arg, read_pose
@@ -133,8 +130,7 @@ def _setups_krl(text: str, out: Path, name: str, part: str, units: str, approx: 
     from api_schemas.motion import SetupsMotionPlanModel
     from planning.cell import build_cell
     from planning.errors import PlanningError
-    from planning.export.krl import KrlOptions
-    from planning.export.krl_setups import SetupPlan, setups_krl
+    from planning.export import KrlOptions, SetupPlan, setups_krl
     from planning.motion import MotionPlan
     from planning.robot import load_robot, pose_from_schema
     from service.cli.inputs import load_part_arg

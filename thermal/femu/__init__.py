@@ -14,10 +14,38 @@
 - :mod:`~thermal.femu.problem`: a FEMU SPEC run end to end (CLI and job kind).
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from thermal.femu.ars import ARSCall, ARSOptions, ARSResult, ars_minimize
 from thermal.femu.evaluator import BatchEvaluator, Evaluation, FERun
 from thermal.femu.gray_ga import GAOptions, GAResult, gray_ga_minimize
 from thermal.femu.lsq import LSQOptions, LSQResult, lsq_minimize
+
+if TYPE_CHECKING:
+    from thermal.femu.design_robust import RobustScore, RobustTarget, robust_score
+    from thermal.femu.material import structural_diffusivity, with_diffusivity
+    from thermal.femu.problem import convergence_png, run_femu
+
+# The end-to-end runs (a SPEC, the robust design, material updating) load on first use: they
+# import the thickness pipeline, and the optimisers above are used without it.
+_MODULE = {
+    **dict.fromkeys(("RobustScore", "RobustTarget", "robust_score"), "design_robust"),
+    **dict.fromkeys(("structural_diffusivity", "with_diffusivity"), "material"),
+    **dict.fromkeys(("convergence_png", "run_femu"), "problem"),
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'thermal.femu' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"thermal.femu.{module}"), name)
+    globals()[name] = value  # the next look-up is a plain attribute
+    return value
+
 
 __all__ = [
     "ARSCall",
@@ -30,7 +58,14 @@ __all__ = [
     "GAResult",
     "LSQOptions",
     "LSQResult",
+    "RobustScore",
+    "RobustTarget",
     "ars_minimize",
+    "convergence_png",
     "gray_ga_minimize",
     "lsq_minimize",
+    "robust_score",
+    "run_femu",
+    "structural_diffusivity",
+    "with_diffusivity",
 ]

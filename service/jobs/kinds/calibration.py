@@ -11,8 +11,12 @@ import numpy as np
 
 from api_schemas.kinds.calibration import CalibrationJobRequest, CalibrationResultModel
 from api_schemas.robot import ToolCalibrationModel, ToolConfigModel
-from planning.calibration import calibrate_from_points, calibrate_hand_eye, camera_from_intrinsics
-from planning.calibration.hand_eye import pairs_from_model
+from planning.calibration import (
+    calibrate_from_points,
+    calibrate_hand_eye,
+    camera_from_intrinsics,
+    pairs_from_model,
+)
 from planning.robot import ThermographyTool
 from service.errors import JobInputError
 from service.jobs.context import JobContext

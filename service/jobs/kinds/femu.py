@@ -16,7 +16,7 @@ from service.errors import JobInputError
 from service.jobs.context import JobContext
 from service.jobs.inputs import load_thermogram
 from service.jobs.registry import JobKind
-from thermal.femu.problem import convergence_png, run_femu
+from thermal.femu import convergence_png, run_femu
 from thermal.thermogram import Thermogram
 
 __all__ = ["KIND", "run"]

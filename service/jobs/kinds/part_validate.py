@@ -16,8 +16,6 @@ def run(request: PartValidateJobRequest, ctx: JobContext) -> PartValidateResultM
     ctx.progress("validate", 0.0, f"part {request.part_id[:12]}")
     try:
         body = check_stored_part(ctx.store, ctx.settings, request.part_id)
-    except KeyError:
-        raise JobInputError(f"part_id: no part {request.part_id} is stored") from None
     except PartError as exc:
         raise JobInputError(f"the part mesh is invalid: {exc}") from exc
     return PartValidateResultModel(

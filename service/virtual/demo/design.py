@@ -48,8 +48,7 @@ from planning.pipeline import InspectionPlan
 from planning.timing import time_parameterise
 from service.virtual.twin.flux import WallFlux
 from thermal.boundary import Boundary
-from thermal.femu.design_robust import RobustScore, RobustTarget, robust_score
-from thermal.femu.problem import run_femu
+from thermal.femu import RobustScore, RobustTarget, robust_score, run_femu
 from thermal.laminate import paper_cfrp
 
 __all__ = [

@@ -22,11 +22,11 @@ from api_schemas.analysis import AnalysisOptionsModel
 from api_schemas.kinds.femu import FemuResultModel, FemuSpecModel
 from api_schemas.twin import TwinOptionsModel
 from planning.parts import Part
+from service.errors import TwinError
 from service.virtual.twin.camera import DigitalTwin
 from service.virtual.twin.evaluate import TABLE2, location_faces
 from service.virtual.twin.flux import WallFlux, absorbed_flux_w_m2
-from thermal.femu.material import structural_diffusivity, with_diffusivity
-from thermal.femu.problem import run_femu
+from thermal.femu import run_femu, structural_diffusivity, with_diffusivity
 from thermal.laminate import paper_cfrp
 from thermal.thermogram import Thermogram
 
@@ -84,7 +84,7 @@ def reference_thermogram(
     faces = cap.face_ids.ravel()
     on = np.flatnonzero(np.isin(faces, location_faces(part, loc)))
     if on.size == 0:
-        raise ValueError(f"the pose {index} does not see the {tube} reference area")
+        raise TwinError(f"the pose {index} does not see the {tube} reference area")
     mesh = twin.mesh
     f = faces[on]
     irr = absorbed_flux_w_m2(twin.lamp, 1.0, pose, mesh.triangles_center[f], mesh.face_normals[f])

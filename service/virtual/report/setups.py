@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from planning.coverage import CoverageResult
-from planning.export.krl_setups import pose_frame_text
+from planning.export import pose_frame_text
 from service.virtual.report.document import Section, TableBlock, TextBlock
 
 __all__ = ["setups_section", "setups_summary"]

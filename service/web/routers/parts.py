@@ -23,8 +23,7 @@ from fastapi.responses import FileResponse
 from api_schemas.parts import FileType
 from api_schemas.resources import PartModel, PartPage
 from planning.errors import PartError
-from planning.parts import load_part
-from planning.parts.loading import FILE_TYPES, precheck_part_bytes
+from planning.parts import FILE_TYPES, load_part, precheck_part_bytes
 from service.partcheck import geometry_fields, part_limits
 from service.problems import ApiError
 from service.web.deps import IdempotencyKeyHeader, ReadScope, WriteScope
