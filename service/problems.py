@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from http import HTTPStatus
 from typing import Any
@@ -163,7 +163,7 @@ def problem_response(
     )
 
 
-def _jsonable_errors(errors: Any) -> list[dict[str, Any]]:
+def _jsonable_errors(errors: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for e in errors:
         item: dict[str, Any] = {
@@ -184,7 +184,7 @@ _BRANCH = re.compile(r"^[A-Z][A-Za-z0-9_]*$")  # a model class name: a union mem
 _KEY_ERRORS = ("missing", "extra_forbidden")
 
 
-def _branch_at(loc: list[Any]) -> int | None:
+def _branch_at(loc: Sequence[str | int]) -> int | None:
     for i, part in enumerate(loc):
         if isinstance(part, str) and _BRANCH.match(part):
             return i
@@ -232,7 +232,7 @@ def _resolve_unions(errors: list[dict[str, Any]]) -> tuple[list[dict[str, Any]],
     return [e for e in errors if id(e) in keep], notes
 
 
-def _without_branch(loc: list[Any]) -> str:
+def _without_branch(loc: Sequence[str | int]) -> str:
     return ".".join(str(p) for p in loc if not (isinstance(p, str) and _BRANCH.match(p)))
 
 

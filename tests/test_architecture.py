@@ -227,14 +227,12 @@ JSON_NAMES = {"body", "value", "obj", "node"}
 KNOWN_ANY: dict[str, int] = {
     # typer's private copy of click's types (typer._click) is not exported
     "service/cli/__init__.py": 8,
-    "service/jobs/admission.py": 2,
     "service/jobs/registry.py": 1,
     "service/opcua/model.py": 1,
     "service/opcua/receiver.py": 1,
     "service/opcua/responses.py": 7,
     "service/opcua/security.py": 4,
     "service/opcua/server.py": 15,
-    "service/problems.py": 3,
     "service/web/openapi.py": 1,  # _walk returns the JSON node it is given
     "service/web/routers/jobs.py": 1,
 }

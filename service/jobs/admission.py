@@ -31,6 +31,7 @@ from service.store import JobStore
 __all__ = ["admission_errors"]
 
 Error = dict[str, Any]
+Loc = list[str | int]  # a field's path in the body: keys and list indices
 # field -> (kinds it may name, a note on the rule)
 _JOB_REFS = {
     "coverage_job_id": ("coverage", "inspection"),
@@ -39,11 +40,11 @@ _JOB_REFS = {
 }
 
 
-def _err(loc: list[Any], msg: str, kind: str) -> Error:
+def _err(loc: Loc, msg: str, kind: str) -> Error:
     return {"loc": ["body", *loc], "msg": msg, "type": kind}
 
 
-def _non_finite(value: Any, loc: list[Any], out: list[Error]) -> None:
+def _non_finite(value: Any, loc: Loc, out: list[Error]) -> None:
     if isinstance(value, float):
         if not math.isfinite(value):
             where = ".".join(str(p) for p in loc)
