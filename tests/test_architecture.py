@@ -146,6 +146,23 @@ def test_service_imports_planning_and_thermal_only_through_their_faces() -> None
     assert not bad + gone, "\n".join(bad + gone)
 
 
+@pytest.mark.parametrize(
+    "face", ["api_schemas", "planning.export", "planning.sequencing", "thermal.femu"]
+)
+def test_a_lazy_face_gives_its_names_whatever_was_imported_first(face: str) -> None:
+    """A name of a lazy face (PEP 562) that is also a submodule's name would turn into that
+    module once the submodule is imported from elsewhere: every public name stays itself."""
+    import importlib
+    import pkgutil
+    import types
+
+    package = importlib.import_module(face)
+    for info in pkgutil.iter_modules(package.__path__):
+        importlib.import_module(f"{face}.{info.name}")
+    modules = [n for n in package.__all__ if isinstance(getattr(package, n), types.ModuleType)]
+    assert not modules, f"{face}: {modules} resolve to modules, not the names it exports"
+
+
 def test_the_face_rule_catches_an_inner_module_and_an_unexported_name() -> None:
     assert _face_problem("planning.coverage.plan", ["cell_occluders"]) is not None
     assert _face_problem("planning.coverage", ["no_such_name"]) is not None

@@ -16,6 +16,10 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+# Loaded here, not lazily: the function is named as its module, and a first import of the
+# module from elsewhere would set the package's attribute to the module (never a function).
+from planning.export.rsi_program import RsiProgramOptions, correction_limits_deg, rsi_program
+
 if TYPE_CHECKING:
     from planning.export.glb import (
         EMISSIVITY_SCALE,
@@ -33,7 +37,6 @@ if TYPE_CHECKING:
     )
     from planning.export.krl import KrlOptions, KrlProgram, motion_plan_krl
     from planning.export.krl_setups import SetupPlan, pose_frame_text, setups_krl
-    from planning.export.rsi_program import RsiProgramOptions, correction_limits_deg, rsi_program
     from planning.export.trajectory import trajectory_csv, trajectory_json
     from planning.export.viewpoints import viewpoints_csv
 
@@ -44,7 +47,6 @@ _MODULE = {
          "srgb_to_linear", "thickness_scale", "view_direction"), "glb"),
     **dict.fromkeys(("KrlOptions", "KrlProgram", "motion_plan_krl"), "krl"),
     **dict.fromkeys(("SetupPlan", "pose_frame_text", "setups_krl"), "krl_setups"),
-    **dict.fromkeys(("RsiProgramOptions", "correction_limits_deg", "rsi_program"), "rsi_program"),
     **dict.fromkeys(("trajectory_csv", "trajectory_json"), "trajectory"),
     "viewpoints_csv": "viewpoints",
 }  # fmt: skip
