@@ -1,6 +1,6 @@
 """Measured stage durations of the kinds whose progress is weighed (service.jobs.progress).
 
-Each table is printed by ``python -m bench.bench_job_stages '<request>'`` (one job through
+Each table is printed by ``python -m bench.measure_stages '<request>'`` (one job through
 the worker's own code path; each stage's seconds from the end of the previous stage to its
 last report, knots where its own fraction does not advance evenly in time). The entries
 follow the order the inspection kind reports them: the cell, the candidates and their
@@ -28,7 +28,7 @@ __all__ = ["INSPECTION_DEFAULT", "INSPECTION_QUICK", "TABLES", "inspection_stage
 # stage the median of the three, the knots of the 216 s run.
 INSPECTION_DEFAULT = StageTable(
     "inspection",
-    "python -m bench.bench_job_stages '{\"kind\": \"inspection\", \"part\": {\"demo\": "
+    "python -m bench.measure_stages '{\"kind\": \"inspection\", \"part\": {\"demo\": "
     "\"bicycle-frame\"}}', 3 runs at load 15-23 on 2 cores (201, 471, 216 s), median",
     (
         StageEntry("cell", 19.49),
@@ -54,7 +54,7 @@ INSPECTION_DEFAULT = StageTable(
 # candidates stage there, which later jobs do not), load ~22 on 2 cores, 13.3 s.
 INSPECTION_QUICK = StageTable(
     "inspection",
-    "python -m bench.bench_job_stages with tests/service/test_service_progress.py's "
+    "python -m bench.measure_stages with tests/service/test_service_progress.py's "
     "QUICK_INSPECTION and runs=3 (the last, a warm worker), load 22 on 2 cores (13.3 s)",
     (
         StageEntry("cell", 6.901),

@@ -116,7 +116,7 @@ def test_knots_map_the_own_fraction_to_the_time_fraction() -> None:
 def test_the_packaged_tables_are_well_formed() -> None:
     assert TABLES, "no measured table"
     for table in TABLES:
-        assert table.kind in job_kinds() and "bench.bench_job_stages" in table.measured
+        assert table.kind in job_kinds() and "bench.measure_stages" in table.measured
         assert table.total_s > 0 and all(e.seconds >= 0 for e in table.entries)
         for e in table.entries:
             xs = [0.0, *(k[0] for k in e.knots), 1.0]

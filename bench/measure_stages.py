@@ -7,7 +7,7 @@ since the attempt started) and prints the ``StageTable`` entries for
 to its last report, and up to 6 knots (own fraction -> fraction of the stage's time) for a
 stage whose own fraction does not advance evenly.
 
-    python -m bench.bench_job_stages '{"kind": "inspection", "part": {"demo": "bicycle-frame"}}' [runs]
+    python -m bench.measure_stages '{"kind": "inspection", "part": {"demo": "bicycle-frame"}}' [runs]
 
 With ``runs`` > 1 the job runs that many times in one process and the last run is printed:
 a long-lived worker's steady state (imports done, the robot model and demo parts cached).
