@@ -13,8 +13,13 @@ in one table (``service.problems.PROBLEM_TYPES``). No logic lives here.
 
 from __future__ import annotations
 
-__all__ = ["ThermoplanError"]
+__all__ = ["ContractError", "ThermoplanError"]
 
 
 class ThermoplanError(Exception):
     """Base of every error thermoplan raises on purpose (a clear message, never a traceback)."""
+
+
+class ContractError(ThermoplanError, RuntimeError):
+    """The project's own parts disagree (a job kind, demo part or model registered in one
+    package and not the other): a programming error found at import, never a user's."""

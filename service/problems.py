@@ -16,7 +16,7 @@ from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
 
-from api_schemas.errors import ThermoplanError
+from api_schemas.errors import ContractError, ThermoplanError
 from planning.errors import (
     CellError,
     CoverageError,
@@ -78,6 +78,7 @@ PROBLEM_TYPES: dict[type[BaseException], ProblemType] = {
     ThermoplanError: ProblemType("rejected", "Request could not be processed", 422),
 }
 _CRASH = ProblemType("job-crashed", "Job failed", 500)
+PROBLEM_TYPES[ContractError] = _CRASH  # our own inconsistency: never the request's fault
 
 
 def problem_type_of(exc: BaseException) -> ProblemType:

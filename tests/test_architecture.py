@@ -174,8 +174,8 @@ def test_the_face_rule_catches_an_inner_module_and_an_unexported_name() -> None:
 # Every exception the project raises derives from api_schemas.errors.ThermoplanError, except
 # where a protocol dictates the built-in type: pydantic validators (ValueError), a module's
 # ``__getattr__`` (AttributeError), ``json.dumps``' default hook (TypeError), abstract methods
-# (NotImplementedError). The rest below were there when this test was written, in other areas:
-# each must leave the list when it raises from its tree.
+# (NotImplementedError). Anything else raised from outside the tree must be listed below (and
+# leave the list once it raises from the tree); none is left.
 PROTOCOL_RAISES = {
     ("api_schemas/__init__.py", "__getattr__", "AttributeError"),
     ("planning/export/__init__.py", "__getattr__", "AttributeError"),
@@ -185,12 +185,7 @@ PROTOCOL_RAISES = {
     ("service/store/sql_base.py", "_columns", "NotImplementedError"),
     ("service/store/sql_base.py", "_connect", "NotImplementedError"),
 }
-KNOWN_BUILTIN_RAISES = {
-    # import-time consistency checks of the kind and demo registries (programming errors)
-    ("api_schemas/kinds/__init__.py", "kind_models", "RuntimeError"),
-    ("planning/parts/demo.py", "<module>", "RuntimeError"),
-    ("service/jobs/registry.py", "job_kinds", "RuntimeError"),
-}
+KNOWN_BUILTIN_RAISES: set[tuple[str, str, str]] = set()
 _BUILTIN_ERRORS = {
     name
     for name, obj in vars(__import__("builtins")).items()

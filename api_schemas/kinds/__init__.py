@@ -17,6 +17,8 @@ from typing import Annotated, Any, Union
 
 from pydantic import BaseModel, Field
 
+from api_schemas.errors import ContractError
+
 __all__ = ["KindModels", "kind_models", "request_union", "result_union"]
 
 
@@ -45,7 +47,7 @@ def kind_models() -> dict[str, KindModels]:
         request, result = module.REQUEST, module.RESULT
         name = _literal(request)
         if _literal(result) != name or name in found:
-            raise RuntimeError(f"api_schemas.kinds.{info.name}: kind {name!r} is inconsistent")
+            raise ContractError(f"api_schemas.kinds.{info.name}: kind {name!r} is inconsistent")
         found[name] = KindModels(name, request, result)
     return dict(sorted(found.items()))
 

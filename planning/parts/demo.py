@@ -11,6 +11,7 @@ from collections.abc import Callable
 from functools import cache
 from typing import get_args
 
+from api_schemas.errors import ContractError
 from api_schemas.parts import DemoPartName
 from planning.errors import PartError
 from planning.parts.bicycle import bicycle_frame
@@ -25,7 +26,7 @@ DEMO_PARTS: dict[str, Callable[[], Part]] = {
     "tube": tube,
 }
 if set(DEMO_PARTS) != set(get_args(DemoPartName)):  # pragma: no cover - a contract mismatch
-    raise RuntimeError("planning.parts.DEMO_PARTS and api_schemas.parts.DemoPartName differ")
+    raise ContractError("planning.parts.DEMO_PARTS and api_schemas.parts.DemoPartName differ")
 
 
 def demo_part_names() -> tuple[str, ...]:

@@ -16,6 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from api_schemas.errors import ContractError
 from api_schemas.kinds import kind_models, request_union
 from service.jobs.context import JobContext
 from service.jobs.progress import StageTable
@@ -48,17 +49,17 @@ def job_kinds() -> dict[str, JobKind]:
         module = importlib.import_module(f"{package.__name__}.{info.name}")
         kind: JobKind = module.KIND
         if kind.name in found:
-            raise RuntimeError(f"job kind {kind.name!r} is defined twice ({info.name})")
+            raise ContractError(f"job kind {kind.name!r} is defined twice ({info.name})")
         found[kind.name] = kind
     models = kind_models()
     if set(found) != set(models):
-        raise RuntimeError(
+        raise ContractError(
             f"job kinds differ: api_schemas.kinds has {sorted(models)}, service.jobs.kinds has "
             f"{sorted(found)}"
         )
     for name, kind in found.items():
         if (kind.request_model, kind.result_model) != (models[name].request, models[name].result):
-            raise RuntimeError(f"job kind {name!r}: service and api_schemas name other models")
+            raise ContractError(f"job kind {name!r}: service and api_schemas name other models")
     return dict(sorted(found.items()))
 
 
