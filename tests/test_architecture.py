@@ -178,9 +178,7 @@ def test_the_face_rule_catches_an_inner_module_and_an_unexported_name() -> None:
 # leave the list once it raises from the tree); none is left.
 PROTOCOL_RAISES = {
     ("api_schemas/__init__.py", "__getattr__", "AttributeError"),
-    ("planning/export/__init__.py", "__getattr__", "AttributeError"),
-    ("planning/sequencing/__init__.py", "__getattr__", "AttributeError"),
-    ("thermal/femu/__init__.py", "__getattr__", "AttributeError"),
+    ("api_schemas/lazy.py", "__getattr__", "AttributeError"),
     ("service/web/middleware.py", "_canonical_default", "TypeError"),
     ("service/store/sql_base.py", "_columns", "NotImplementedError"),
     ("service/store/sql_base.py", "_connect", "NotImplementedError"),

@@ -13,8 +13,9 @@ first use (PEP 562): writing KRL needs neither trimesh nor the GLB writer.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from api_schemas.lazy import lazy_getattr
 
 # Loaded here, not lazily: the function is named as its module, and a first import of the
 # module from elsewhere would set the package's attribute to the module (never a function).
@@ -52,13 +53,7 @@ _MODULE = {
 }  # fmt: skip
 
 
-def __getattr__(name: str) -> Any:
-    module = _MODULE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'planning.export' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"planning.export.{module}"), name)
-    globals()[name] = value  # the next look-up is a plain attribute
-    return value
+__getattr__ = lazy_getattr(__name__, _MODULE)
 
 
 __all__ = [

@@ -15,8 +15,9 @@ Errors are :class:`planning.errors.SequencingError`.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from api_schemas.lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from planning.sequencing.gtsp import (
@@ -60,13 +61,7 @@ _MODULE = {
 }  # fmt: skip
 
 
-def __getattr__(name: str) -> Any:
-    module = _MODULE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'planning.sequencing' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"planning.sequencing.{module}"), name)
-    globals()[name] = value  # the next look-up is a plain attribute
-    return value
+__getattr__ = lazy_getattr(__name__, _MODULE)
 
 
 __all__ = [

@@ -16,9 +16,9 @@
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from api_schemas.lazy import lazy_getattr
 from thermal.femu.ars import ARSCall, ARSOptions, ARSResult, ars_minimize
 from thermal.femu.evaluator import BatchEvaluator, Evaluation, FERun
 from thermal.femu.gray_ga import GAOptions, GAResult, gray_ga_minimize
@@ -38,13 +38,7 @@ _MODULE = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _MODULE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'thermal.femu' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"thermal.femu.{module}"), name)
-    globals()[name] = value  # the next look-up is a plain attribute
-    return value
+__getattr__ = lazy_getattr(__name__, _MODULE)
 
 
 __all__ = [
