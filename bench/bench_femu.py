@@ -415,7 +415,9 @@ def _section_design() -> str:
         "### Designed time per view against the paper's 26 s protocol (tolerance 0.1 mm)",
         "",
         "Design: power 100-500 W, pulse 2-20 s, frame rate 5-50 Hz, cooling 3-30 s; budget 80 FE runs; time weight 3; "
-        "quadrupole forward model, blind-frequency pipeline (the paper's), 50 mK noise on 16 px.",
+        "quadrupole forward model, the default model-method analysis (it inverts with the "
+        "simulation's own laminate, boundary and lamp lag, so only the noise enters the error: "
+        "not a robustness figure), 50 mK noise on 16 px.",
         "",
         "| wall mm | chosen (W, s, Hz, s cooling) | time/view s | ratio to 26 s | error mm | within 0.1 mm | paper protocol error mm | FE runs | wall s |",
         "|---|---|---|---|---|---|---|---|---|",
