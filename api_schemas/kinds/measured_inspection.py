@@ -78,6 +78,12 @@ class MeasuredInspectionJobRequest(JobRequestBase):
         "The frame only (a stored part: false, its default).",
     )
     seed: int = Field(default=0, ge=0, description="Seed of every random choice.")
+    # the twin records in its own cell (the demo's fixture and robot): a stored cell is not
+    # used, so naming one is refused at submit instead of being silently ignored
+    cell_id: None = Field(
+        default=None,
+        description="Not accepted: the inspection runs in the digital twin's demo cell.",
+    )
 
     @model_validator(mode="before")
     @classmethod

@@ -60,6 +60,9 @@ def test_a_measured_inspection_is_accepted_with_its_criteria_and_defaults(client
     assert req["criteria"]["regions"]["down_tube"]["min_wall_m"] == 0.0018
     bad = {"kind": "measured_inspection", "criteria": {"part": {"min_coverage": 2}}}
     assert client.post("/v1/jobs", json=bad).status_code == 422
+    # the twin records in its own cell: a named cell is refused, not silently ignored
+    r = client.post("/v1/jobs", json={**body, "cell_id": "c" * 32})
+    assert r.status_code == 422 and "cell_id" in r.text, r.text
 
 
 def test_the_input_hashes_name_the_inspection_not_the_serial() -> None:
