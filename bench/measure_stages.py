@@ -9,13 +9,18 @@ stage whose own fraction does not advance evenly.
 
     python -m bench.measure_stages '{"kind": "inspection", "part": {"demo": "bicycle-frame"}}' [runs]
 
-With ``runs`` > 1 the job runs that many times in one process and the last run is printed:
-a long-lived worker's steady state (imports done, the robot model and demo parts cached).
+With ``runs`` > 1 the job runs that many times in one process, the first is dropped (it
+also pays the imports and JIT-cache loads a long-lived worker's jobs do not) and each
+stage's seconds are the median over the others, the knots those of the run of median total:
+one run on a shared machine is one draw of its load, and a table off by a stage's noise puts
+the ETA off by as much.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import statistics
 import sys
 import tempfile
 import time
@@ -28,6 +33,7 @@ from service.settings import Settings
 from service.store import open_store
 
 Report = tuple[float, str, float]
+Entry = tuple[str, float, list[tuple[float, float]]]  # a StageEntry's name, seconds, knots
 
 
 def record(body: dict[str, Any], job_id: str = "bench") -> tuple[list[Report], float]:
@@ -58,7 +64,7 @@ def record(body: dict[str, Any], job_id: str = "bench") -> tuple[list[Report], f
     return reports, total
 
 
-def entries(reports: list[Report]) -> list[tuple[str, float, list[tuple[float, float]]]]:
+def entries(reports: list[Report]) -> list[Entry]:
     """Runs of reports of one stage (a lower fraction starts a new run) as table entries."""
     runs: list[list[Report]] = []
     for r in reports:
@@ -80,13 +86,35 @@ def entries(reports: list[Report]) -> list[tuple[str, float, list[tuple[float, f
     return out
 
 
+def median_entries(runs: list[list[Entry]]) -> list[Entry]:
+    """Each stage's median seconds over ``runs`` (the same stages in the same order), with
+    the knots of the run whose total is the median."""
+    names = [[e[0] for e in run] for run in runs]
+    assert all(n == names[0] for n in names), f"the runs report different stages: {names}"
+    by_total = sorted(runs, key=lambda run: sum(e[1] for e in run))
+    knots = by_total[len(by_total) // 2]
+    return [
+        (name, round(statistics.median(run[i][1] for run in runs), 3), knots[i][2])
+        for i, name in enumerate(names[0])
+    ]
+
+
 def main() -> None:
     body = json.loads(sys.argv[1])
-    runs = int(sys.argv[2]) if len(sys.argv) > 2 else 1
-    for i in range(runs):
+    n = int(sys.argv[2]) if len(sys.argv) > 2 else 1
+    runs, totals, loads = [], [], []
+    for i in range(n):
         reports, total = record(body, f"bench{i}")
-    print(f"# {body}: {total:.1f} s, {len(reports)} reports")
-    for name, seconds, knots in entries(reports):
+        runs.append(entries(reports))
+        totals.append(total)
+        loads.append(os.getloadavg()[0])
+    warm = slice(1, None) if n > 1 else slice(None)
+    print(
+        f"# {body}: {len(runs[warm])} of {n} runs, "
+        f"{', '.join(f'{t:.1f}' for t in totals[warm])} s, "
+        f"load {min(loads[warm]):.1f}-{max(loads[warm]):.1f} on {os.cpu_count()} cores"
+    )
+    for name, seconds, knots in median_entries(runs[warm]):
         k = ", ".join(f"({a}, {b})" for a, b in knots)
         print(f'    StageEntry("{name}", {seconds}' + (f", ({k},)" if knots else "") + "),")
 

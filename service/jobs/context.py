@@ -12,7 +12,7 @@ from typing import Any
 
 from service.errors import JobCancelled
 from service.jobs.executor import make_executor
-from service.jobs.progress import StageTable, StageTracker
+from service.jobs.progress import LAG_FIELD, StageTable, StageTracker
 from service.settings import Settings
 from service.store import ArtifactRecord, JobStore
 from service.store.blobs import BlobStore
@@ -39,6 +39,10 @@ class JobContext:
     reached_fraction: float = 0.0  # the highest fraction reported: readers never see it drop
     artifacts: list[ArtifactRecord] = field(default_factory=list)
     tracker: StageTracker | None = None  # the kind's measured stages (use_stages)
+    # the writer's cadence: the longest gap between take_progress calls (the heartbeat's
+    # period, longer when it is starved), the most a newer report waits to be seen
+    _taken_at: float = field(default_factory=time.time)
+    _take_gap: float = 0.0
     _executor: Executor | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -89,8 +93,15 @@ class JobContext:
             raise JobCancelled("lease lost to another worker")
 
     def take_progress(self) -> dict[str, Any] | None:
+        """The progress reported since the last call (None if none), for the writer; with
+        a stage table it carries the writer's measured cadence (``progress.LAG_FIELD``)."""
+        now = time.time()
         with self._lock:
+            self._take_gap = max(self._take_gap, now - self._taken_at)
+            self._taken_at = now
             p, self.latest_progress = self.latest_progress, None
+        if p is not None and "reported_at" in p:
+            p[LAG_FIELD] = round(self._take_gap, 3)
         return p
 
     def add_artifact(self, name: str, media_type: str, data: bytes) -> None:

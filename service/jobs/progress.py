@@ -9,10 +9,16 @@ measured time done over the measured total: on a run like the measured one it ad
 an even rate, on a slower machine at an even, slower rate.
 
 The ETA scales what remains of the table by the run's own speed (wall seconds so far over
-the measured seconds done so far) and counts down from the last report: the piece running
-now (the rest of the current stage, or the next stage when the current one reported its
-end) takes its expected wall time. A piece that overruns it is taken to be as far from its
-end as it has overrun, so the estimate does not sit at 0 while a silent stage still runs.
+the measured seconds done so far) and counts the whole of it down from the last report. The
+store shows a report only once the worker's heartbeat writes it (every ``lag_s``, which the
+job's context measures), so what a reader sees is the job as it was up to ``lag_s`` ago: a
+report older than the piece running at it (the rest of the current stage, or the next stage
+when the current one reported its end) plus ``lag_s`` is the first proof that the piece
+overran. From then on the piece is taken to be as far from its end as it had overrun
+``lag_s`` ago, so the estimate does not sit at 0 while a silent stage still runs, and it
+grows on from where the countdown left it. (Counting only the piece down and taking every
+later second for an overrun, as before, made the ETA grow while a job was on time and its
+newer reports only waited for the heartbeat: a quick job's last second missed 2x.)
 """
 
 from __future__ import annotations
@@ -25,8 +31,10 @@ from typing import Any
 
 __all__ = ["StageEntry", "StageTable", "StageTracker", "eta_seconds"]
 
-# the fields of the stored progress (beside stage, fraction, message) that eta_seconds reads
+# the fields of the stored progress (beside stage, fraction, message) that eta_seconds reads;
+# LAG_FIELD is optional (0 without it: no write lag is allowed for)
 ETA_FIELDS = ("reported_at", "piece_s", "rest_s")
+LAG_FIELD = "lag_s"
 
 
 @dataclass(frozen=True)
@@ -115,12 +123,14 @@ class StageTracker:
 
 def eta_seconds(progress: dict[str, Any], now: float) -> float | None:
     """Seconds to the end of a running job from its stored progress (``StageTracker``'s
-    fields), or None when the progress carries none."""
+    fields and the writer's ``lag_s``), or None when the progress carries none."""
     try:
         at, piece, rest = (float(progress[k]) for k in ETA_FIELDS)
+        lag = max(float(progress.get(LAG_FIELD, 0.0)), 0.0)
     except (KeyError, TypeError, ValueError):
         return None
     since = max(now - at, 0.0)
-    # the running piece counts down; once overrun, it is as far from its end as it overran
-    left = piece - since if since <= piece else since - piece
-    return round(left + rest, 3)
+    if since <= piece + lag:  # on time as far as the store can tell: all of it counts down
+        return round(max(piece + rest - since, 0.0), 3)
+    # overrun by at least (since - lag - piece) as of lag ago, counted down since then
+    return round(max(rest + since - piece - 2.0 * lag, 0.0), 3)

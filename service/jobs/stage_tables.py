@@ -49,27 +49,30 @@ INSPECTION_DEFAULT = StageTable(
 )  # fmt: skip
 
 # The quick plate of the service tests (40 samples, one tilt and roll, <= 4 views, no set
-# cover, 1 s sequencing) on a warm worker: the third of three runs in one process (a fresh
-# process's first job also pays its imports and JIT-cache loads, 3.2 s of a 3.45 s
-# candidates stage there, which later jobs do not), load ~22 on 2 cores, 13.3 s.
+# cover, 1 s sequencing) on a warm worker: 2026-12-21 22:35, 11 runs in one process, the
+# first dropped (a fresh process's first job also pays its imports and JIT-cache loads),
+# each stage the median of the other 10 (6.0-6.7 s), load 10.9-11.5 on 2 cores. The shares
+# are those of 59 warm runs polled through the API at load 3-13 within 0.02 (cell 0.60-0.62,
+# reachability 0.23, artifacts 0.05-0.06); the earlier table, one run at load 22, gave the
+# artifacts 0.11 and so put the ETA of a quick job's last second off by up to 3x.
 INSPECTION_QUICK = StageTable(
     "inspection",
     "python -m bench.measure_stages with tests/service/test_service_progress.py's "
-    "QUICK_INSPECTION and runs=3 (the last, a warm worker), load 22 on 2 cores (13.3 s)",
+    "QUICK_INSPECTION and runs=11 (10 warm, median), load 11 on 2 cores (6.0-6.7 s)",
     (
-        StageEntry("cell", 6.901),
-        StageEntry("coverage/candidates", 0.088),
-        StageEntry("coverage/reachability", 0.017),
-        StageEntry("coverage/candidates", 0.232),
-        StageEntry("coverage/reachability", 3.543, ((0.0, 0.0043), (0.1647, 0.1933),
-                   (0.3294, 0.3922), (0.4941, 0.5849), (0.6588, 0.7385), (0.8235, 0.8941))),
-        StageEntry("coverage/visibility", 0.371),
-        StageEntry("coverage/greedy", 0.051),
+        StageEntry("cell", 3.628),
+        StageEntry("coverage/candidates", 0.034),
+        StageEntry("coverage/reachability", 0.009),
+        StageEntry("coverage/candidates", 0.138),
+        StageEntry("coverage/reachability", 1.413, ((0.0, 0.0037), (0.1647, 0.1905),
+                   (0.3294, 0.3491), (0.4941, 0.5085), (0.6588, 0.6807), (0.8235, 0.8542))),
+        StageEntry("coverage/visibility", 0.155),
+        StageEntry("coverage/greedy", 0.037),
         StageEntry("coverage/setcover", 0.001),
-        StageEntry("motion/motion", 0.457, ((0.0, 0.0991), (0.05, 0.1245), (0.2625, 0.2389),
-                   (0.475, 0.5975), (0.6875, 0.8656), (0.92, 0.9537))),
-        StageEntry("artifacts", 1.417, ((0.0, 0.3635), (0.1667, 0.3733), (0.3333, 0.8042),
-                   (0.5, 0.8045), (0.6667, 0.8047), (0.8333, 0.8286))),
+        StageEntry("motion/motion", 0.32, ((0.0, 0.0677), (0.05, 0.9985), (0.2625, 0.9989),
+                   (0.475, 0.9991), (0.6875, 0.9994), (0.92, 0.9995))),
+        StageEntry("artifacts", 0.347, ((0.0, 0.0369), (0.1667, 0.0559), (0.3333, 0.6876),
+                   (0.5, 0.6885), (0.6667, 0.6891), (0.8333, 0.6973))),
     ),
 )  # fmt: skip
 

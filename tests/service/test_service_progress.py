@@ -1,11 +1,10 @@
 """Job progress from measured stage weights (service.jobs.progress) and its ETA.
 
 The tracker is checked against a simulated run whose every stage takes its measured time
-times one speed factor (then the fraction is the elapsed share and the ETA the true rest,
-exactly), and a real inspection job through the API is polled: its fraction never drops,
-and from 20 % on its ETA is within a factor of 2 of the time the job really took to end at
-the load its stage table was measured at (held to 2.5: the last second misses 2 at times; a
-factor of 4 on a quieter machine).
+times one speed factor, seen through a writer that shows a report only at its next tick
+(then the fraction is the elapsed share and the ETA the true rest, exactly), and a real
+inspection job through the API is polled: its fraction never drops, and from 20 % on its
+ETA is within a factor of 2 of the time the job really took to end, whatever the load.
 """
 
 from __future__ import annotations
@@ -19,7 +18,13 @@ from typing import Any
 import pytest
 
 from service.jobs.context import RUNNING_MAX_FRACTION, JobContext
-from service.jobs.progress import StageEntry, StageTable, StageTracker, eta_seconds
+from service.jobs.progress import (
+    LAG_FIELD,
+    StageEntry,
+    StageTable,
+    StageTracker,
+    eta_seconds,
+)
 from service.jobs.registry import job_kinds
 from service.jobs.stage_tables import TABLES
 from service.jobs.worker import Worker
@@ -45,40 +50,55 @@ class Clock:
         return self.t
 
 
-def _run(speed: float) -> list[tuple[float, float, float | None, float]]:
-    """Each stage takes ``speed`` x its measured seconds; (t, fraction, eta at t, truth)."""
+# (stage, own fraction, measured seconds into the run at which it is reported): every
+# report comes no later than the end of the piece running at the one before it
+SCRIPT = [("load", 0.0, 0.0), ("load", 1.0, 4.0), ("scan", 0.0, 4.0), ("scan", 0.5, 6.5),
+          ("scan", 1.0, 14.0), ("think", 1.0, 20.0), ("scan", 0.0, 20.0), ("scan", 1.0, 22.0),
+          ("write", 0.5, 26.0), ("write", 1.0, 30.0)]  # fmt: skip
+
+
+def _run(speed: float, period: float) -> list[tuple[float, float, float | None, float]]:
+    """Each stage takes ``speed`` x its measured seconds and a writer takes the newest
+    report every ``period`` s (0: at once), as the worker's heartbeat does; a reader polls
+    every 0.1 s and at each report: (t, fraction, eta at t, truth)."""
     clock = Clock()
     tr = StageTracker(TABLE, started_at=clock.t, clock=clock)
     total = TABLE.total_s * speed
-    out = []
-    # (stage, own fraction, measured seconds into the run at which it is reported)
-    script = [("load", 0.0, 0.0), ("load", 1.0, 4.0), ("scan", 0.0, 4.0), ("scan", 0.5, 6.5),
-              ("scan", 1.0, 14.0), ("think", 1.0, 20.0), ("scan", 0.0, 20.0),
-              ("scan", 1.0, 22.0), ("write", 0.5, 26.0), ("write", 1.0, 30.0)]  # fmt: skip
-    for stage, own, at in script:
+    reports = []
+    for stage, own, at in SCRIPT:
         clock.t = 1000.0 + at * speed
         got = tr.update(stage, own)
         assert got is not None
-        fraction, fields = got
-        # between this report and the next, the ETA counts down
-        for dt in (0.0, 1.0 * speed):
-            t = clock.t + dt
-            if t - 1000.0 <= total:
-                out.append((t - 1000.0, fraction, eta_seconds(fields, t), total - (t - 1000.0)))
+        reports.append((at * speed, got))
+    out = []
+    for t in sorted({0.1 * i for i in range(int(total / 0.1) + 1)} | {r[0] for r in reports}):
+        # the writer's last tick (ticks at 0.37 + k * period, off the reports' times)
+        seen = t if period == 0 else 0.37 + period * ((t - 0.37) // period)
+        shown = [r for r in reports if r[0] <= seen]
+        if shown:
+            fraction, fields = shown[-1][1]
+            fields = {**fields, LAG_FIELD: period}
+            out.append((t, fraction, eta_seconds(fields, 1000.0 + t), total - t))
     return out
 
 
-@pytest.mark.parametrize("speed", [1.0, 3.7])
-def test_fraction_is_the_elapsed_share_and_the_eta_the_true_rest(speed: float) -> None:
-    rows = _run(speed)
+@pytest.mark.parametrize(("speed", "period"), [(1.0, 0.0), (3.7, 0.0), (1.0, 0.5), (3.7, 3.0)])
+def test_fraction_is_the_elapsed_share_and_the_eta_the_true_rest(
+    speed: float, period: float
+) -> None:
+    """A run on time seen through a writer: the ETA is the true rest at every poll, though
+    the report shown is up to ``period`` old (the whole rest counts down, not its piece)."""
+    rows = _run(speed, period)
     for t, fraction, eta, truth in rows:
         assert eta is not None
-        if t > 4.0 * speed:  # once anything is done, the run's speed is known
-            assert eta == pytest.approx(truth, abs=1e-6), (t, fraction, eta, truth)
-    # the fraction at a report is the measured time done over the measured total
-    reported = {round(t, 6): f for t, f, _, _ in rows}
-    assert reported[round(6.5 * speed, 6)] == pytest.approx(6.5 / 30)
-    assert reported[round(20.0 * speed, 6)] == pytest.approx(20 / 30)
+        if t > 4.0 * speed + period:  # once anything is done, the run's speed is known
+            assert eta == pytest.approx(truth, abs=1e-3), (t, fraction, eta, truth)
+    if period == 0:  # the fraction at a report is the measured time done over the total
+        reported = {round(t, 6): f for t, f, _, _ in rows}
+        assert reported[round(6.5 * speed, 6)] == pytest.approx(6.5 / 30)
+        assert reported[round(20.0 * speed, 6)] == pytest.approx(20 / 30)
+        assert _run(speed, 0.0)[-1][1] == pytest.approx(1.0)
+    assert [f for _, f, _, _ in rows] == sorted(f for _, f, _, _ in rows)
 
 
 def test_a_silent_stage_that_overruns_keeps_an_eta_above_zero() -> None:
@@ -92,6 +112,12 @@ def test_a_silent_stage_that_overruns_keeps_an_eta_above_zero() -> None:
     assert eta_seconds(fields, clock.t) == pytest.approx(16.0)
     assert eta_seconds(fields, clock.t + 6.0) == pytest.approx(10.0)
     assert eta_seconds(fields, clock.t + 9.0) == pytest.approx(13.0)
+    # seen through a writer of period 0.5 s: the countdown goes on until a newer report
+    # would have been written, then grows on from there (no jump)
+    lagged = {**fields, LAG_FIELD: 0.5}
+    assert eta_seconds(lagged, clock.t + 6.5) == pytest.approx(9.5)
+    assert eta_seconds(lagged, clock.t + 6.5 + 1e-6) == pytest.approx(9.5, abs=1e-5)
+    assert eta_seconds(lagged, clock.t + 9.0) == pytest.approx(12.0)
 
 
 def test_stages_the_table_lacks_and_restarts_keep_the_fraction() -> None:
@@ -149,20 +175,13 @@ QUICK_INSPECTION = {
         "motion": {"sequencing_time_limit_s": 1.0, "refine_viewpoints": False},
     },
 }
-# The worker writes progress every min(lease_s / 3, 0.5) s and a poll sees it up to one
-# poll interval later: an ETA can be that much behind the job whatever its model.
-_POLL_S = 0.1
-_STALE_S = 0.5 + _POLL_S
-# INSPECTION_QUICK was measured on a warm worker at load ~22 on 2 cores. On runs like that
-# one (load >= 5.5 per core) three runs gave ETA/truth 0.80-1.55, 0.84-2.09 and 0.80-1.50:
-# issue 24's factor of 2 is missed at the very end (the artifacts stage takes 0.5-2 s), so
-# the guard there is 2.5. A quieter machine was not available to check (a quiet run with the
-# earlier cold-process table was up to 2.6x off): there the guard stays a factor of 4.
-_TABLE_LOAD_PER_CORE = 22 / 2
+_POLL_S = 0.05
 
 
-def _factor(load: float) -> float:
-    return 2.5 if load / (os.cpu_count() or 1) >= _TABLE_LOAD_PER_CORE / 2 else 4.0
+def _write_period(settings: Any) -> float:
+    """How often the worker's heartbeat writes progress (service.jobs.worker): a reader sees
+    the job as it was up to this long ago, whatever the ETA's model."""
+    return float(min(settings.lease_s / 3.0, 0.5))
 
 
 @pytest.mark.slow
@@ -192,18 +211,22 @@ def test_a_real_inspection_job_progresses_evenly(client: Any, app: Any, settings
     fractions = [j["progress"]["fraction"] for _, j in running]
     assert fractions == sorted(fractions), fractions
     late = [(t, j) for t, j in running if j["progress"]["fraction"] >= 0.2]
-    # on a quiet machine the job takes ~6 s, most of it before 20 % (the cell): >= 5 polls
+    # ~3 s on a quiet machine, 60 % of it before 20 % (the cell is silent): polled every
+    # 50 ms, still >= 5 polls
     assert len(late) >= 5, f"only {len(late)} polls after 20 %: {fractions}"
     load = statistics.median(loads)
-    factor = _factor(load)
+    # Judged with one write period added to both sides: what the store cannot have seen yet
+    # (the poll adds nothing: eta_s is computed as the request is served, the truth from
+    # when its answer arrived, milliseconds later).
+    lag = _write_period(settings)
     ratios = []
     for t, j in late:
         truth, eta = end - t, j["eta_s"]
         assert eta is not None
-        ratio = (eta + _STALE_S) / (truth + _STALE_S)
-        ok = 1 / factor <= ratio <= factor
-        assert ok, (f"ETA/truth {ratio:.2f} outside {factor}x at load {load:.1f}",
-                    round(t - job["started_at"], 2), j["progress"], eta, round(truth, 2))  # fmt: skip
+        ratio = (eta + lag) / (truth + lag)
+        assert 0.5 <= ratio <= 2.0, (f"ETA/truth {ratio:.2f} outside 2x at load {load:.1f}",
+                                     round(t - job["started_at"], 2), j["progress"], eta,
+                                     round(truth, 2))  # fmt: skip
         ratios.append(ratio)
     print(f"{len(late)} polls after 20 % of {end - job['started_at']:.1f} s at load {load:.1f}: "
-          f"ETA / truth {min(ratios):.2f} .. {max(ratios):.2f} (held to {factor}x)")  # fmt: skip
+          f"ETA / truth {min(ratios):.2f} .. {max(ratios):.2f}")  # fmt: skip
