@@ -160,7 +160,29 @@ def test_context_with_a_table_weighs_and_stays_monotone(app: Any, settings: Any)
     ctx.progress("write", 1.0)
     assert ctx.reached_fraction == RUNNING_MAX_FRACTION
     p = ctx.take_progress()
-    assert p is not None and {"reported_at", "piece_s", "rest_s"} <= set(p)
+    assert p is not None and {"reported_at", "piece_s", "rest_s", LAG_FIELD} <= set(p)
+
+
+def test_context_measures_the_writers_cadence(app: Any, settings: Any) -> None:
+    """The stored progress carries the longest gap between the writer's takes: a newer
+    report waits up to that long to be seen (eta_seconds allows for it)."""
+    ctx = JobContext("j", 1, "w", app.state.store, settings)
+    ctx.use_stages(TABLE)
+    ctx.take_progress()  # nothing reported yet: None, but the cadence is measured
+    time.sleep(0.15)
+    assert ctx.take_progress() is None
+    ctx.progress("load", 1.0)
+    time.sleep(0.05)
+    first = ctx.take_progress()
+    assert first is not None and 0.15 <= first[LAG_FIELD] < 5.0
+    ctx.progress("scan", 0.5)
+    second = ctx.take_progress()  # a quick take does not shrink the longest gap
+    assert second is not None and second[LAG_FIELD] == first[LAG_FIELD]
+    # a kind without a table has no ETA fields and gets no cadence either
+    plain = JobContext("k", 1, "w", app.state.store, settings)
+    plain.progress("x", 0.5)
+    got = plain.take_progress()
+    assert got is not None and LAG_FIELD not in got
 
 
 QUICK_INSPECTION = {
