@@ -16,8 +16,8 @@ report older than the piece running at it (the rest of the current stage, or the
 when the current one reported its end) plus ``lag_s`` is the first proof that the piece
 overran. From then on the piece is taken to be as far from its end as it had overrun
 ``lag_s`` ago, so the estimate does not sit at 0 while a silent stage still runs, and it
-grows on from where the countdown left it (it may show 0 for at most two write intervals
-where a piece with less than ``lag_s`` after it ends late). (Counting only the piece down and taking every
+grows on from where the countdown left it (near the end, with less than ``lag_s`` after the
+running piece, it can show 0 for up to two write intervals). (Counting only the piece down and taking every
 later second for an overrun, as before, made the ETA grow while a job was on time and its
 newer reports only waited for the heartbeat: a quick job's last second missed 2x.)
 """
