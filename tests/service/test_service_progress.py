@@ -224,7 +224,9 @@ def test_a_real_inspection_job_progresses_evenly(client: Any, app: Any, settings
         loads.append(os.getloadavg()[0])
         if job["done"]:
             break
-        assert worker.is_alive() and time.monotonic() < deadline, job
+        # a worker gone since that read must have finished the job: the next read says so
+        assert worker.is_alive() or client.get(f"/v1/jobs/{jid}").json()["done"], job
+        assert time.monotonic() < deadline, job
         time.sleep(_POLL_S)
     worker.join()
     assert job["state"] == "succeeded", job["error"]
