@@ -396,10 +396,8 @@ def test_an_inspection_job_order_ends_with_the_verdict_of_its_maps(station: Stat
             handler = _Events()
             sub = await c.create_subscription(100, handler)
             await sub.subscribe_events(o.receiver, ua.NodeId(1006, o.idx))
-            # Femu=False: the sequence design is the FEMU tests' (and test_report_demo's);
-            # here the job control and the verdict are under test, on the paper's sequence
             order = _order("frame-1", "Inspection", Part="bicycle-frame", SerialNumber="SN-F1",
-                           Quick=True, Femu=False)  # fmt: skip
+                           Quick=True)  # fmt: skip
             assert await _call(o, "StoreAndStart", order) == OK
             for _ in range(3600):  # the quick demo: minutes, more on a loaded machine
                 if _state(await _response(o, "frame-1")) in ("Ended", "Aborted"):
