@@ -229,23 +229,12 @@ def test_the_raise_scan_sees_a_builtin_raise(tmp_path: Path) -> None:
 # --- Any in service signatures -----------------------------------------------------------------
 # ``Any`` in a signature of service/ is allowed only for JSON passed through: the value type of a
 # JSON object (``dict[str, Any]``, ``Mapping[str, Any]``, at any depth), or a parameter named
-# for a JSON document or one of its values (JSON_NAMES). Every other ``Any`` is counted per file
-# below; a count may not grow (type the new code: pydantic models, TypedDicts, Protocols such
-# as service.web.deps.AppState, ``Annotated[Principal, Depends(...)]`` aliases) and must be
-# lowered here when a file gets typed.
+# for a JSON document or one of its values (JSON_NAMES). Every other ``Any`` fails (type the
+# code: pydantic models, TypedDicts, Protocols such as service.web.deps.AppState or the ISA-95
+# structures of service.opcua.structures, ``Annotated[Principal, Depends(...)]`` aliases); a
+# file that cannot yet would be counted in KNOWN_ANY, its count lowered as it gets typed.
 JSON_NAMES = {"body", "value", "obj", "node"}
-KNOWN_ANY: dict[str, int] = {
-    # typer's private copy of click's types (typer._click) is not exported
-    "service/cli/__init__.py": 8,
-    "service/jobs/registry.py": 1,
-    "service/opcua/model.py": 1,
-    "service/opcua/receiver.py": 1,
-    "service/opcua/responses.py": 7,
-    "service/opcua/security.py": 4,
-    "service/opcua/server.py": 15,
-    "service/web/openapi.py": 1,  # _walk returns the JSON node it is given
-    "service/web/routers/jobs.py": 1,
-}
+KNOWN_ANY: dict[str, int] = {}  # none left: every service signature is typed
 
 
 def _any_nodes(annotation: ast.expr | None) -> list[ast.AST]:

@@ -10,10 +10,18 @@ its command's own help.
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING
 
 import typer
 from typer.core import TyperCommand, TyperGroup
+
+if TYPE_CHECKING:
+    # typer runs on its own copy of click (typer._click), whose classes TyperGroup's methods
+    # take and return: the overrides below take the same. typer does not re-export them
+    # (typer.Context is a subclass, too narrow for a parameter; the installed click is another
+    # package's), so the types come from the copy, for mypy only: nothing depends on it at
+    # run time, whichever typer is installed.
+    from typer._click import Command, Context, HelpFormatter
 
 __all__ = ["COMMANDS", "app", "main"]
 
@@ -86,14 +94,13 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def load_command(name: str) -> Any:
+def load_command(name: str) -> Command:
     """The click command ``name``, its module imported and registered now."""
     sub = typer.Typer(rich_markup_mode=None)
     importlib.import_module(COMMANDS[name][0]).register(sub)
-    cmd: Any = typer.main.get_command(sub)
-    inner = getattr(cmd, "commands", {})
-    if name in inner:  # a group (``keys``, ``calibrate``) comes wrapped in its parent
-        return inner[name]
+    cmd = typer.main.get_command(sub)
+    if isinstance(cmd, TyperGroup) and name in cmd.commands:
+        return cmd.commands[name]  # a group (``keys``, ``calibrate``) comes wrapped in its parent
     cmd.name = name
     return cmd
 
@@ -101,29 +108,28 @@ def load_command(name: str) -> Any:
 class _LazyGroup(TyperGroup):
     """Resolves a command by importing only its module; help lists the table's summaries."""
 
-    # The overrides take typer's private copy of click's types (``typer._click``), which it
-    # does not export: ``Any`` stands for them.
-
     _listing = False
 
-    def list_commands(self, ctx: Any) -> list[str]:
+    def list_commands(self, ctx: Context) -> list[str]:
         return list(COMMANDS)
 
-    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+    def get_command(self, ctx: Context, cmd_name: str) -> Command | None:
         if cmd_name not in COMMANDS:
             return None
         if self._listing:  # a help listing reads only names and summaries
             return TyperCommand(cmd_name, help=COMMANDS[cmd_name][1])
         return load_command(cmd_name)
 
-    def format_help(self, ctx: Any, formatter: Any) -> None:
+    def format_help(self, ctx: Context, formatter: HelpFormatter) -> None:
         self._listing = True
         try:
             super().format_help(ctx, formatter)
         finally:
             self._listing = False
 
-    def resolve_command(self, ctx: Any, args: list[str]) -> Any:
+    def resolve_command(
+        self, ctx: Context, args: list[str]
+    ) -> tuple[str | None, Command | None, list[str]]:
         # click's "did you mean" reads ``self.commands``: give it the names.
         self.commands = dict.fromkeys(COMMANDS)  # type: ignore[assignment]
         return super().resolve_command(ctx, args)

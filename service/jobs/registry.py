@@ -12,7 +12,7 @@ import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel
 
@@ -20,6 +20,9 @@ from api_schemas.errors import ContractError
 from api_schemas.kinds import kind_models, request_union
 from service.jobs.context import JobContext
 from service.jobs.progress import StageTable
+
+if TYPE_CHECKING:  # mypy's alone (PEP 747): nothing evaluates the annotation at run time
+    from typing_extensions import TypeForm
 
 __all__ = ["JobKind", "job_kinds", "job_request_union"]
 
@@ -63,6 +66,7 @@ def job_kinds() -> dict[str, JobKind]:
     return dict(sorted(found.items()))
 
 
-def job_request_union() -> Any:
-    """The request body of ``POST /v1/jobs``: a union of the kinds' requests on ``kind``."""
+def job_request_union() -> TypeForm[BaseModel]:
+    """The request body of ``POST /v1/jobs``: a union of the kinds' requests on ``kind`` (a type
+    expression, ``Annotated[A | B | ..., Field(discriminator="kind")]``, made at run time)."""
     return request_union()

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from asyncua import Node, Server, ua
 
 from service.errors import ServiceError
+from service.opcua.structures import check_structures
 
 __all__ = [
     "DEFAULT_NODESET",
@@ -32,7 +32,6 @@ __all__ = [
     "WRITE_METHODS",
     "Model",
     "ReturnStatus",
-    "T",
     "build_model",
     "code",
 ]
@@ -95,12 +94,6 @@ class Model:
     status_event_type: ua.NodeId
 
 
-def T(name: str) -> Any:
-    """The companion specification's structure class ``name`` (made at run time from the data
-    type definitions by ``load_data_type_definitions``)."""
-    return getattr(ua, name)
-
-
 def code(value: int) -> ua.StatusCode:
     """A status code from a ``ua.StatusCodes`` constant."""
     return ua.StatusCode(ua.UInt32(value))
@@ -126,6 +119,7 @@ async def build_model(server: Server, nodeset: Path) -> Model:
     await server.import_xml(str(nodeset))
     idx = await server.get_namespace_index(NAMESPACE)
     await server.load_data_type_definitions()
+    check_structures()
     objects = server.nodes.objects
     receiver = await objects.add_object(
         idx, "ISA95JobOrderReceiver", objecttype=_nid(_RECEIVER_TYPE, idx)

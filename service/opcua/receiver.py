@@ -27,6 +27,7 @@ import json
 import re
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,6 +58,8 @@ __all__ = [
 ]
 
 RESOURCE = "job_order"
+# the types of job order parameters (an Int64 given for a Double is taken as the float)
+Scalar = str | float | bool
 _STORED = re.compile(r"^[0-9a-f]{64}$")  # a stored part's id (api_schemas.parts.StoredPartRef)
 TRACE_PARAMETERS = {"SerialNumber": ("Serial number of the part", str, "serial_number"),
           "OrderID": ("The MES order id (default: the JobOrderID)", str, "order_id"),
@@ -64,7 +67,7 @@ TRACE_PARAMETERS = {"SerialNumber": ("Serial number of the part", str, "serial_n
           "Operator": ("The operator", str, "operator")}  # fmt: skip
 # Work master -> (job kind, its own parameters: ID -> (description, type, request field)).
 # A field "criteria.<name>" is a whole-part limit; "options.<name>" a diagnostic option.
-WORK_MASTERS: dict[str, tuple[str, dict[str, tuple[str, type, str]]]] = {
+WORK_MASTERS: dict[str, tuple[str, dict[str, tuple[str, type[Scalar], str]]]] = {
     "Inspection": (
         "measured_inspection",
         {
@@ -111,7 +114,7 @@ class OrderView:
     job: JobRecord | None
 
 
-def _typed(name: str, value: Any, kind: type) -> Any:
+def _typed(name: str, value: object, kind: type[Scalar]) -> Scalar:
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
@@ -143,13 +146,13 @@ def request_of(job_order_id: str, work_master: str, params: dict[str, Any]) -> J
             raise JobOrderError(f"parameter {name!r}: {work_master} takes {sorted(spec)}")
         _, typ, target = spec[name]
         v = _typed(name, value, typ)
-        if target == "criteria":
+        if target == "criteria" and isinstance(v, str):
             text = v
         elif "." in target:
             group, key = target.split(".")
             nested[group][key] = v
         elif target == "part":
-            body["part"] = {"part_id": v} if _STORED.match(v) else v
+            body["part"] = {"part_id": v} if isinstance(v, str) and _STORED.match(v) else v
         else:
             body[target] = v
     if kind == "measured_inspection":
@@ -227,7 +230,7 @@ def _cancel_job(store: JobStore, v: OrderView) -> dict[str, Any]:
 
 
 # command -> (states it applies in, what it does to the stored body)
-_COMMANDS: dict[str, tuple[frozenset[str], Any]] = {
+_COMMANDS: dict[str, tuple[frozenset[str], Callable[[JobStore, OrderView], dict[str, Any]]]] = {
     "Start": (frozenset({"NotAllowedToStart"}), _start),
     "RevokeStart": (
         frozenset({"AllowedToStart"}),

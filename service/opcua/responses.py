@@ -15,8 +15,16 @@ from typing import Any
 
 from asyncua import ua
 
-from service.opcua.model import ENDED_SUBSTATES, STATE_NUMBERS, T
+from service.opcua.model import ENDED_SUBSTATES, STATE_NUMBERS
 from service.opcua.receiver import OrderView
+from service.opcua.structures import (
+    ISA95JobOrderAndStateDataType,
+    ISA95JobOrderDataType,
+    ISA95JobResponseDataType,
+    ISA95ParameterDataType,
+    ISA95StateDataType,
+    structure,
+)
 from service.store import JobRecord
 
 __all__ = ["job_order", "job_response", "job_state", "order_and_state", "parameter", "state_of_job"]
@@ -26,8 +34,9 @@ def _time(t: float | None) -> dt.datetime | None:
     return None if t is None else dt.datetime.fromtimestamp(t, tz=dt.UTC)
 
 
-def parameter(pid: str, value: Any, subparameters: list[Any] | None = None) -> Any:
-    """An ``ISA95ParameterDataType`` (value: str, bool, int, float or None)."""
+def parameter(pid: str, value: str | bool | int | float | None,
+              subparameters: list[ISA95ParameterDataType] | None = None) -> ISA95ParameterDataType:  # fmt: skip
+    """An ``ISA95ParameterDataType``."""
     if isinstance(value, bool):
         variant = ua.Variant(value, ua.VariantType.Boolean)
     elif isinstance(value, int):
@@ -38,10 +47,10 @@ def parameter(pid: str, value: Any, subparameters: list[Any] | None = None) -> A
         variant = ua.Variant()
     else:
         variant = ua.Variant(str(value), ua.VariantType.String)
-    return T("ISA95ParameterDataType")(ID=pid, Value=variant, Subparameters=subparameters)
+    return structure("ISA95ParameterDataType")(ID=pid, Value=variant, Subparameters=subparameters)
 
 
-def job_state(idx: int, state: str, substate: str | None) -> list[Any]:
+def job_state(idx: int, state: str, substate: str | None) -> list[ISA95StateDataType]:
     """``ISA95StateDataType[]``: the state, then its substate (Ended/Completed)."""
     out = []
     path: list[str] = [state] if substate is None else [state, substate]
@@ -56,7 +65,7 @@ def job_state(idx: int, state: str, substate: str | None) -> list[Any]:
             for p in path[: depth + 1]
         ]
         out.append(
-            T("ISA95StateDataType")(
+            structure("ISA95StateDataType")(
                 BrowsePath=ua.RelativePath(Elements=elements),
                 StateText=ua.LocalizedText(name, "en"),
                 StateNumber=ua.UInt32(number),
@@ -73,23 +82,23 @@ def state_of_job(job: JobRecord) -> tuple[str, str | None]:
     return state, ("Completed" if state == "Ended" else None)
 
 
-def job_order(body: dict[str, Any]) -> Any:
+def job_order(body: dict[str, Any]) -> ISA95JobOrderDataType:
     """The stored order as an ``ISA95JobOrderDataType``."""
-    return T("ISA95JobOrderDataType")(
+    return structure("ISA95JobOrderDataType")(
         JobOrderID=body["job_order_id"],
-        WorkMasterID=[T("ISA95WorkMasterDataType")(ID=body["work_master"])],
+        WorkMasterID=[structure("ISA95WorkMasterDataType")(ID=body["work_master"])],
         JobOrderParameters=[parameter(p["id"], p["value"]) for p in body["parameters"]],
     )
 
 
-def order_and_state(idx: int, v: OrderView) -> Any:
+def order_and_state(idx: int, v: OrderView) -> ISA95JobOrderAndStateDataType:
     """``ISA95JobOrderAndStateDataType`` of one order (an entry of JobOrderList)."""
-    return T("ISA95JobOrderAndStateDataType")(
+    return structure("ISA95JobOrderAndStateDataType")(
         JobOrder=job_order(v.body), State=job_state(idx, v.state, v.substate)
     )
 
 
-def _result_data(job: JobRecord) -> list[Any]:
+def _result_data(job: JobRecord) -> list[ISA95ParameterDataType]:
     data = [parameter("JobId", job.id), parameter("JobUrl", f"/v1/jobs/{job.id}")]
     verdict = (job.result or {}).get("verdict")
     if verdict is None:
@@ -105,9 +114,9 @@ def _result_data(job: JobRecord) -> list[Any]:
 
 
 def job_response(idx: int, job_order_id: str, state: str, substate: str | None,
-                 job: JobRecord | None) -> Any:  # fmt: skip
+                 job: JobRecord | None) -> ISA95JobResponseDataType:  # fmt: skip
     """``ISA95JobResponseDataType`` of an order (or of a REST job, by its id)."""
-    return T("ISA95JobResponseDataType")(
+    return structure("ISA95JobResponseDataType")(
         JobResponseID=f"{job_order_id}.response",
         JobOrderID=job_order_id,
         StartTime=None if job is None else _time(job.started_at),

@@ -18,11 +18,12 @@ import contextvars
 import socket
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from asyncua import ua
+from asyncua.common.utils import Buffer
 from asyncua.crypto.cert_gen import setup_self_signed_certificate
 from asyncua.crypto.permission_rules import PermissionRuleset, User, UserRole
+from asyncua.server.internal_server import InternalServer
 from asyncua.server.user_managers import UserManager
 from cryptography import x509
 from cryptography.hazmat.primitives import hashes
@@ -70,8 +71,8 @@ class ApiKeyUserManager(UserManager):
     def __init__(self, store: JobStore) -> None:
         self.store = store
 
-    def get_user(self, iserver: Any, username: str | None = None,
-                 password: str | None = None, certificate: Any = None) -> User | None:  # fmt: skip
+    def get_user(self, iserver: InternalServer, username: str | None = None,
+                 password: str | None = None, certificate: bytes | None = None) -> User | None:  # fmt: skip
         if username != USER_NAME or not password:
             return None
         rec = verify_key(self.store, password)
@@ -94,7 +95,7 @@ class ApiKeyRuleset(PermissionRuleset):
         )
     )
 
-    def check_validity(self, user: Any, action_type_id: Any, body: Any) -> bool:
+    def check_validity(self, user: User, action_type_id: ua.NodeId, body: Buffer) -> bool:
         current_user.set(user)
         return has_scope(user, "read") and action_type_id not in self._EDITS
 

@@ -22,10 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from asyncua import Server, ua
+from asyncua.server import EventGenerator
 
-from api_schemas.kinds._base import JOB_ID_PATTERN
+from api_schemas.kinds._base import JOB_ID_PATTERN, JobRequestBase
 from service.opcua import receiver as book
-from service.opcua.model import STATE_NUMBERS, WRITE_METHODS, Model, ReturnStatus, T, build_model
+from service.opcua.model import STATE_NUMBERS, WRITE_METHODS, Model, ReturnStatus, build_model
 from service.opcua.model import code as _code
 from service.opcua.responses import (
     job_order,
@@ -42,6 +43,12 @@ from service.opcua.security import (
     has_scope,
     server_certificate,
 )
+from service.opcua.structures import (
+    ISA95JobOrderAndStateDataType,
+    ISA95JobResponseDataType,
+    ISA95WorkMasterDataType,
+    structure,
+)
 from service.store import JobStore
 
 __all__ = ["APP_URI", "POLL_S", "JobControlServer", "work_masters"]
@@ -54,9 +61,13 @@ FULL_EVERY = 80  # polls between full re-reads of the order list (2 s)
 _FINAL = frozenset({"Ended", "Aborted"})
 _log = logging.getLogger(__name__)
 _ID = re.compile(JOB_ID_PATTERN)
+# what a method callback answers asyncua: its output arguments, or a status code (Bad...), or
+# both (Uncertain with the ReturnStatus bits)
+MethodResult = list[ua.Variant] | ua.StatusCode | ua.CallMethodResult
+Entries = tuple[ISA95JobOrderAndStateDataType, ISA95JobResponseDataType]  # an order's two
 
 
-def _status(bits: int) -> ua.CallMethodResult | list[ua.Variant]:
+def _status(bits: int) -> MethodResult:
     out = [ua.Variant(bits, ua.VariantType.UInt64)]
     if bits == ReturnStatus.NO_ERROR:
         return out
@@ -64,9 +75,9 @@ def _status(bits: int) -> ua.CallMethodResult | list[ua.Variant]:
                                OutputArguments=out)  # fmt: skip
 
 
-def _order_parts(order: Any) -> tuple[str, str, list[dict[str, Any]], Any]:
+def _order_parts(order: object) -> tuple[str, str, list[dict[str, Any]], JobRequestBase]:
     """(id, work master, parameters, thermoplan request) of an ISA95JobOrderDataType."""
-    if not isinstance(order, T("ISA95JobOrderDataType")):
+    if not isinstance(order, structure("ISA95JobOrderDataType")):
         raise book.JobOrderError("JobOrder: not an ISA95JobOrderDataType")
     oid = order.JobOrderID or ""
     if not _ID.match(oid):
@@ -78,7 +89,8 @@ def _order_parts(order: Any) -> tuple[str, str, list[dict[str, Any]], Any]:
     values = {p["id"]: p["value"] for p in params}
     if len(values) != len(params):
         raise book.JobOrderError("JobOrderParameters: an ID is given twice")
-    return oid, masters[0].ID, params, book.request_of(oid, masters[0].ID, values)
+    master = masters[0].ID or ""
+    return oid, master, params, book.request_of(oid, master, values)
 
 
 class JobControlServer:
@@ -93,9 +105,9 @@ class JobControlServer:
         self._views: dict[str, book.OrderView] = {}
         self._wake = asyncio.Event()
         self._touched: set[str] = set()  # orders a method changed since the last poll
-        self._cache: dict[str, tuple[object, object]] = {}  # order id -> its two list entries
+        self._cache: dict[str, Entries] = {}  # order id -> its two list entries
         self._watcher: asyncio.Task[None] | None = None
-        self._events: Any = None
+        self._events: EventGenerator | None = None
 
     @property
     def endpoint(self) -> str:
@@ -144,8 +156,12 @@ class JobControlServer:
         self.server.link_method(m.request_by_id, self._guard(False, self._by_id))
         self.server.link_method(m.request_by_state, self._guard(False, self._by_state))
 
-    def _guard(self, write: bool, fn: Callable[..., Awaitable[Any]]) -> Callable[..., Any]:
-        async def call(parent: ua.NodeId, *args: ua.Variant) -> Any:
+    def _guard(
+        self, write: bool, fn: Callable[..., Awaitable[MethodResult]]
+    ) -> Callable[..., Awaitable[MethodResult]]:
+        """``fn`` (called with the arguments' values) as a method callback of asyncua."""
+
+        async def call(parent: ua.NodeId, *args: ua.Variant) -> MethodResult:
             if not has_scope(current_user.get(), "write" if write else "read"):
                 return _code(ua.StatusCodes.BadUserAccessDenied)
             try:
@@ -157,8 +173,9 @@ class JobControlServer:
 
         return call
 
-    def _method(self, name: str) -> Callable[..., Any]:
-        async def run(first: Any, comment: Any = None) -> Any:
+    def _method(self, name: str) -> Callable[..., Awaitable[MethodResult]]:
+        # first: the JobOrder (Store, StoreAndStart, Update) or the JobOrderID; comment unused
+        async def run(first: object, comment: object = None) -> MethodResult:
             if name in ("Store", "StoreAndStart"):
                 oid, master, params, request = _order_parts(first)
                 bits = await asyncio.to_thread(book.store_order, self.store, oid, master,
@@ -178,7 +195,7 @@ class JobControlServer:
 
         return self._guard(name in WRITE_METHODS, run)
 
-    async def _by_id(self, job_order_id: Any) -> Any:
+    async def _by_id(self, job_order_id: object) -> MethodResult:
         if not isinstance(job_order_id, str):
             raise book.JobOrderError("JobOrderID: a String")
         response = await asyncio.to_thread(self._response_of, job_order_id)
@@ -186,14 +203,21 @@ class JobControlServer:
             return ua.CallMethodResult(
                 StatusCode=_code(ua.StatusCodes.Uncertain),
                 OutputArguments=[
-                    ua.Variant(T("ISA95JobResponseDataType")(JobOrderID=job_order_id)),
+                    ua.Variant(structure("ISA95JobResponseDataType")(JobOrderID=job_order_id)),
                     ua.Variant(ReturnStatus.UNKNOWN_JOB_ORDER_ID, ua.VariantType.UInt64),
                 ],
             )
         return [ua.Variant(response), ua.Variant(ReturnStatus.NO_ERROR, ua.VariantType.UInt64)]
 
-    async def _by_state(self, states: Any) -> Any:
-        wanted = {int(s.StateNumber) for s in states or []}
+    async def _by_state(self, states: object) -> MethodResult:
+        given = [] if states is None else states
+        if not isinstance(given, list):
+            raise book.JobOrderError("JobOrderState: an array of ISA95StateDataType")
+        wanted = set()
+        for s in given:
+            if not isinstance(s, structure("ISA95StateDataType")):
+                raise book.JobOrderError("JobOrderState: an array of ISA95StateDataType")
+            wanted.add(int(s.StateNumber))
         views = await asyncio.to_thread(book.list_orders, self.store)
         idx = self._idx
         out = [
@@ -209,7 +233,7 @@ class JobControlServer:
         assert self.model is not None
         return self.model.idx
 
-    def _response_of(self, job_order_id: str) -> Any:
+    def _response_of(self, job_order_id: str) -> ISA95JobResponseDataType | None:
         """The response of a job order, or of a REST job by its id; None if neither."""
         rec = self.store.get_resource(book.RESOURCE, job_order_id)
         if rec is not None and not rec.body["cleared"]:
@@ -270,7 +294,7 @@ class JobControlServer:
                 out.append(book.view_of(v.body, self.store.get_job(v.body["job_id"])))
         return out
 
-    def _structures(self, idx: int, v: book.OrderView, changed: bool) -> tuple[object, object]:
+    def _structures(self, idx: int, v: book.OrderView, changed: bool) -> Entries:
         """(JobOrderList entry, JobOrderResponseList entry) of ``v``, built again only when
         its state changed (each list holds every order: rebuilding all per change is O(n))."""
         oid = v.body["job_order_id"]
@@ -306,6 +330,7 @@ class JobControlServer:
 
     async def _event(self, m: Model, v: book.OrderView) -> None:
         gen = self._events
+        assert gen is not None  # made by start
         oid = v.body["job_order_id"]
         gen.event.JobOrder = job_order(v.body)
         gen.event.JobState = order_and_state(m.idx, v).State
@@ -314,10 +339,10 @@ class JobControlServer:
         await gen.trigger(message=f"job order {oid}: {v.state}")
 
 
-def work_masters() -> list[Any]:
+def work_masters() -> list[ISA95WorkMasterDataType]:
     """The ``WorkMaster`` list: each work master with its parameters (value: the type)."""
     return [
-        T("ISA95WorkMasterDataType")(
+        structure("ISA95WorkMasterDataType")(
             ID=name,
             Description=ua.LocalizedText(f"thermoplan job kind {kind}", "en"),
             Parameters=[

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 from fastapi import APIRouter, FastAPI
 from fastapi.dependencies.models import Dependant
 from fastapi.openapi.utils import get_openapi
 from fastapi.routing import APIRoute
+from pydantic import JsonValue
 
 from api_schemas.common import Problem
 from service.problems import PROBLEM_MEDIA_TYPE
@@ -59,7 +60,8 @@ def _declare_accepted(schemas: dict[str, Any], max_upload_bytes: int) -> None:
                 props[field]["maxLength"] = max_upload_bytes
 
 
-def _walk(node: Any) -> Any:
+def _walk(node: JsonValue) -> Iterator[dict[str, Any]]:
+    """Every JSON object in ``node``, ``node`` first (depth first)."""
     if isinstance(node, dict):
         yield node
         for v in node.values():

@@ -3,7 +3,7 @@
 import functools
 import time
 import uuid
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import anyio.to_thread
 from fastapi import APIRouter, Body, Header, Path, Query, Request, Response
@@ -33,6 +33,10 @@ from service.web.routers.common import (
     problems,
     state,
 )
+
+if TYPE_CHECKING:  # mypy's alone (PEP 747); FastAPI reads only the routes' own annotations
+    from pydantic import BaseModel
+    from typing_extensions import TypeForm
 
 __all__ = ["build_router", "job_view"]
 
@@ -159,7 +163,7 @@ def build_router() -> APIRouter:
     return router
 
 
-def _add_create(router: APIRouter, request_union: Any) -> None:
+def _add_create(router: APIRouter, request_union: "TypeForm[BaseModel]") -> None:
     @router.post(
         "",
         operation_id="createJob",
