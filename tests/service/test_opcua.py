@@ -166,6 +166,16 @@ async def _response(o: Objects, order_id: str) -> Any:
     return response
 
 
+async def _by_state(o: Objects, *numbers: int) -> list[Any]:
+    """RequestJobResponseByJobOrderState: the responses of the orders in those states."""
+    states = [ua.ISA95StateDataType(StateNumber=ua.UInt32(n)) for n in numbers]
+    arg = ua.Variant(states, ua.VariantType.ExtensionObject)
+    result = await _raw(o.provider, o.idx, "RequestJobResponseByJobOrderState", arg)
+    responses, status = (a.Value for a in result.OutputArguments)
+    assert status == OK and result.StatusCode.is_good()
+    return list(responses or [])
+
+
 def _state(response: Any) -> str:
     return response.JobState[0].StateText.Text
 
@@ -268,6 +278,12 @@ def test_store_start_revoke_cancel_clear(station: Station) -> None:
             assert await _call(o, "Store", order) == OK
             assert await _call(o, "Store", order) != OK  # the id is taken
             assert _state(await _response(o, "po-100")) == "NotAllowedToStart"
+            waiting = await _by_state(o, 1)  # NotAllowedToStart's StateNumber
+            assert "po-100" in [r.JobOrderID for r in waiting]
+            assert {_state(r) for r in waiting} == {"NotAllowedToStart"}
+            assert "po-100" not in [r.JobOrderID for r in await _by_state(o, 3)]  # Running
+            with pytest.raises(ua.uaerrors.BadInvalidArgument):  # a String, not states
+                await _raw(o.provider, o.idx, "RequestJobResponseByJobOrderState", "po-100")
             assert await _call(o, "Start", "po-100") == OK
             r = await _response(o, "po-100")
             job_id = _data(r)["JobId"]
