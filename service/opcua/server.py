@@ -64,7 +64,8 @@ _ID = re.compile(JOB_ID_PATTERN)
 # what a method callback answers asyncua: its output arguments, or a status code (Bad...), or
 # both (Uncertain with the ReturnStatus bits)
 MethodResult = list[ua.Variant] | ua.StatusCode | ua.CallMethodResult
-Entries = tuple[ISA95JobOrderAndStateDataType, ISA95JobResponseDataType]  # an order's two
+# (JobOrderList entry, JobOrderResponseList entry) of one order
+Entries = tuple[ISA95JobOrderAndStateDataType, ISA95JobResponseDataType]
 
 
 def _status(bits: int) -> MethodResult:
@@ -129,7 +130,7 @@ class JobControlServer:
         await s.load_certificate(str(cert))
         await s.load_private_key(str(key))
         if self.trusted_certs is not None:
-            s.set_certificate_validator(TrustedCertificates(self.trusted_certs))  # type: ignore[arg-type]
+            s.set_certificate_validator(TrustedCertificates(self.trusted_certs))
         self.model = await build_model(s, self.nodeset)
         self._link(self.model)
         await self.model.work_master.write_value(
