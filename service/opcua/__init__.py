@@ -4,6 +4,7 @@ model      the companion specification's NodeSet in the address space, its state
 receiver   job orders on the thermoplan store (the state machine mapped onto jobs)
 responses  job orders and responses as the specification's structures
 security   API-key user names, Basic256Sha256, trusted client certificates
+structures the specification's structures (made by asyncua at run time) as typed Protocols
 server     the server: methods, the store watcher and the status events
 """
 
