@@ -12,7 +12,7 @@ from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from pydantic import ValidationError
+from pydantic import JsonValue, ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
 
@@ -237,7 +237,9 @@ def _without_branch(loc: Sequence[str | int]) -> str:
     return ".".join(str(p) for p in loc if not (isinstance(p, str) and _BRANCH.match(p)))
 
 
-def validation_detail(errors: list[dict[str, Any]], body: Any) -> tuple[str, list[dict[str, Any]]]:
+def validation_detail(
+    errors: list[dict[str, Any]], body: JsonValue
+) -> tuple[str, list[dict[str, Any]]]:
     """The one-line detail of a 422 and the errors it keeps (union members resolved)."""
     kind = body.get("kind") if isinstance(body, dict) else None
     # The discriminated union on `kind`: pydantic puts the tag into the loc (kept there,

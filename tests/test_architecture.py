@@ -228,12 +228,11 @@ def test_the_raise_scan_sees_a_builtin_raise(tmp_path: Path) -> None:
 
 # --- Any in service signatures -----------------------------------------------------------------
 # ``Any`` in a signature of service/ is allowed only for JSON passed through: the value type of a
-# JSON object (``dict[str, Any]``, ``Mapping[str, Any]``, at any depth), or a parameter named
-# for a JSON document or one of its values (JSON_NAMES). Every other ``Any`` fails (type the
+# JSON object (``dict[str, Any]``, ``Mapping[str, Any]``, at any depth); a whole JSON document
+# is ``pydantic.JsonValue``, whatever its parameter is called. Every other ``Any`` fails (type the
 # code: pydantic models, TypedDicts, Protocols such as service.web.deps.AppState or the ISA-95
 # structures of service.opcua.structures, ``Annotated[Principal, Depends(...)]`` aliases); a
 # file that cannot yet would be counted in KNOWN_ANY, its count lowered as it gets typed.
-JSON_NAMES = {"body", "value", "obj", "node"}
 KNOWN_ANY: dict[str, int] = {}  # none left: every service signature is typed
 
 
@@ -263,8 +262,7 @@ def any_in_signatures(source: str | ast.Module) -> list[str]:
         a = fn.args
         params = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
         for p in params:
-            if p.arg not in JSON_NAMES:
-                out += [f"{fn.name}:{p.arg}"] * len(_any_nodes(p.annotation))
+            out += [f"{fn.name}:{p.arg}"] * len(_any_nodes(p.annotation))
         out += [f"{fn.name}:return"] * len(_any_nodes(fn.returns))
     return out
 
@@ -287,4 +285,4 @@ def test_the_any_count_tells_json_from_the_rest() -> None:
         "def f(a: Any, body: Any, c: dict[str, Any], d: list[Mapping[str, Any]],\n"
         "      e: dict[int, Any], g: Callable[..., Any]) -> tuple[dict[str, Any], Any]: ...\n"
     )
-    assert sorted(any_in_signatures(src)) == ["f:a", "f:e", "f:g", "f:return"]
+    assert sorted(any_in_signatures(src)) == ["f:a", "f:body", "f:e", "f:g", "f:return"]

@@ -20,10 +20,14 @@ owner, api_schemas.kinds.femu; today the job fails at once naming the field).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel, JsonValue
 
+from api_schemas.kinds.femu import FemuJobRequest
+from api_schemas.kinds.timing import TimingJobRequest
 from api_schemas.parts import StoredPartRef
 from service.jobs.inputs import robot
 from service.store import JobStore
@@ -44,7 +48,7 @@ def _err(loc: Loc, msg: str, kind: str) -> Error:
     return {"loc": ["body", *loc], "msg": msg, "type": kind}
 
 
-def _non_finite(value: Any, loc: Loc, out: list[Error]) -> None:
+def _non_finite(value: JsonValue, loc: Loc, out: list[Error]) -> None:
     if isinstance(value, float):
         if not math.isfinite(value):
             where = ".".join(str(p) for p in loc)
@@ -57,7 +61,7 @@ def _non_finite(value: Any, loc: Loc, out: list[Error]) -> None:
             _non_finite(v, [*loc, i], out)
 
 
-def _timing_legs(legs: list[list[list[float]]], out: list[Error]) -> None:
+def _timing_legs(legs: Sequence[Sequence[Sequence[float]]], out: list[Error]) -> None:
     lim = robot().limits
     previous: np.ndarray | None = None
     for i, leg in enumerate(legs):
@@ -118,7 +122,7 @@ def _job_ref(field: str, job_id: str, store: JobStore) -> Error | None:
     return None
 
 
-def _resources(body: Any, store: JobStore, out: list[Error]) -> None:
+def _resources(body: BaseModel, store: JobStore, out: list[Error]) -> None:
     part = getattr(body, "part", None)
     if isinstance(part, StoredPartRef):
         stored = store.get_resource("part", part.part_id)
@@ -136,7 +140,7 @@ def _resources(body: Any, store: JobStore, out: list[Error]) -> None:
             out.append(_err([field], f"no {kind} {ref} is stored", "not_found"))
 
 
-def _femu(body: Any, out: list[Error]) -> None:
+def _femu(body: FemuJobRequest, out: list[Error]) -> None:
     spec = body.spec
     if spec.measured is not None:
         out.append(
@@ -149,14 +153,14 @@ def _femu(body: Any, out: list[Error]) -> None:
         )
 
 
-def admission_errors(body: Any, store: JobStore) -> list[Error]:
+def admission_errors(body: BaseModel, store: JobStore) -> list[Error]:
     """Every rule above that ``body`` (a validated job request) breaks, as FastAPI-style
     validation errors (``loc`` from ``body``); empty when the job may be queued."""
     out: list[Error] = []
     _non_finite(body.model_dump(), [], out)
-    if body.kind == "timing":
+    if isinstance(body, TimingJobRequest):
         _timing_legs(body.legs_rad, out)
-    if body.kind == "femu":
+    if isinstance(body, FemuJobRequest):
         _femu(body, out)
     _resources(body, store, out)
     for field in _JOB_REFS:

@@ -20,7 +20,7 @@ from collections.abc import Iterator
 from importlib.metadata import version
 from typing import Any
 
-from pydantic import BaseModel
+from pydantic import BaseModel, JsonValue
 
 from api_schemas.provenance import ProvenanceModel
 from api_schemas.traceability import CONTRACT_VERSION, TraceabilityFields, TraceModel
@@ -32,7 +32,7 @@ __all__ = ["job_trace", "request_hash", "with_trace"]
 _SHA256 = re.compile(r"^[0-9a-f]{64}$")
 
 
-def _canonical(body: Any) -> bytes:
+def _canonical(body: JsonValue) -> bytes:
     return json.dumps(body, sort_keys=True, separators=(",", ":")).encode()
 
 
@@ -42,7 +42,7 @@ def request_hash(request: BaseModel) -> str:
     return hashlib.sha256(_canonical(body)).hexdigest()
 
 
-def _refs(body: Any, path: str = "") -> Iterator[tuple[str, str]]:
+def _refs(body: JsonValue, path: str = "") -> Iterator[tuple[str, str]]:
     """(field path, value) of every ``*_id`` string field of ``body``, depth first."""
     if isinstance(body, dict):
         for key, value in sorted(body.items()):

@@ -21,6 +21,8 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from pydantic import JsonValue
+
 from api_schemas.jobs import Job, JobState
 from service.errors import JobCancelled
 from service.jobs.context import JobContext
@@ -207,5 +209,5 @@ class Worker:
         )
 
 
-def _json_bytes(obj: Any) -> bytes:
+def _json_bytes(obj: JsonValue) -> bytes:
     return json.dumps(obj, indent=1).encode()
