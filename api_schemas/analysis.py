@@ -219,6 +219,13 @@ class MaterialModel(Frozen):
     fit_misfit: float | None = Field(
         default=None, description="rms residual / rms signal of the fit on the sound area."
     )
+    semi_infinite_reference_m: float | None = Field(
+        default=None,
+        description="Set when the sound reference was taken as semi-infinite (no "
+        "nominal_thickness_m, a step heated to the end whose stated slab misses the sound "
+        "area's curve: thermal.analysis_reference): the depths hold for any sound wall at "
+        "least this thick (sqrt(4 alpha t_end), the thickest wall the record resolves), m.",
+    )
 
 
 class ThicknessSummaryModel(Frozen):

@@ -47,6 +47,7 @@ from thermal.analysis_options import (
     resolved_material,
     resolved_window,
 )
+from thermal.analysis_reference import nominal_reference, semi_infinite_reference
 from thermal.analysis_result import AnalysisResult
 from thermal.defects import (
     DefectMap,
@@ -59,10 +60,8 @@ from thermal.errors import AnalysisError
 from thermal.heating import Heating
 from thermal.lateral import lateral_share
 from thermal.material_fit import SlabParameters, fit_slab
-from thermal.nominal_check import check_nominal
 from thermal.ppt import PPTOptions, PPTResult, ppt, ppt_sequence
 from thermal.preprocess import CoolingSequence, PreprocessOptions, cooling_sequence
-from thermal.slab import reference_forward
 from thermal.thermogram import Thermogram
 from thermal.thickness import (
     Forward,
@@ -271,45 +270,29 @@ def sound_area(seq: CoolingSequence, signal: np.ndarray, defects: DefectMap) -> 
 
 
 def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Material, Forward]:
-    """The material (given, or fitted on the sound area) and the forward model of every stage."""
-    opts = su.opts
+    """The material (given, or fitted on the sound area) and the forward model of every stage:
+    the plain one, or the sound area's curve as the input (thermal.analysis_reference)."""
+    opts, seq = su.opts, su.seq
     material = resolved_material(opts)
-    if not opts.fit_material and opts.nominal_thickness_m is None:
+    # Without a nominal or a fit, only a step heated to the end may need the sound curve.
+    relative = opts.method == "model" and su.heating.heats_to_the_end
+    if not opts.fit_material and opts.nominal_thickness_m is None and not relative:
         return material, material.forward(su.heating)  # no sound area needed
     sound = (
-        _box_mask(shape, opts.reference)
-        if opts.reference
-        else sound_area(su.seq, su.signal, defects)
+        _box_mask(shape, opts.reference) if opts.reference else sound_area(seq, su.signal, defects)
     )
     if opts.fit_material:
-        material = _fit_material(su.seq, su.heating, material, sound, opts)
-    if opts.nominal_thickness_m is None:
+        # with a nominal, the fit took the diffusivity from it
+        material = _fit_material(seq, su.heating, material, sound, opts)
         return material, material.forward(su.heating)
-    if opts.fit_material:
-        return material, material.forward(su.heating)  # the fit used the nominal thickness
-    if material.model != "slab":
-        raise AnalysisError(
-            "--nominal-thickness-m without --fit-material makes the sound area's curve the "
-            "model's input; it needs the slab (--diffusivity-m2s)"
+    curve = _sound_curve(seq, sound)
+    if opts.nominal_thickness_m is not None:
+        return nominal_reference(
+            seq.times_s, curve, su.heating, material, opts.nominal_thickness_m, opts.max_misfit
         )
-    curve = _sound_curve(su.seq, sound)
-    check = check_nominal(
-        su.seq.times_s,
-        curve,
-        su.heating,
-        opts.nominal_thickness_m,
-        material.diffusivity_m2s,
-        opts.max_misfit,
-    )
-    if not check.consistent:
-        raise AnalysisError(check.message(opts.nominal_thickness_m, material.diffusivity_m2s))
-    forward = reference_forward(
-        su.seq.times_s,
-        curve,
-        material.diffusivity_m2s,
-        opts.nominal_thickness_m,
-    )
-    return replace(material, model="slab_relative_to_reference"), forward
+    grid = (opts.grid_min_m, opts.grid_max_m)
+    semi = semi_infinite_reference(seq.times_s, curve, su.heating, material, grid, opts.max_misfit)
+    return semi if semi is not None else (material, material.forward(su.heating))
 
 
 def _thickness(

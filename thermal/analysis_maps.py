@@ -45,7 +45,7 @@ __all__ = [
 # A plate this thick is semi-infinite for any record shorter than an hour (L^2/alpha ~ 6000 s).
 _SEMI_INFINITE_M = 50e-3
 # A wall is resolved when its diffusion time is at most this many record lengths.
-_MAX_WINDOWS = 4.0
+MAX_WINDOWS = 4.0
 # An "ok" wall's 1-sigma may be at most this share of it: beyond, the noise and the
 # neighbourhood's residual allow the number to be off by the 10 % the held-out checks call
 # wrong at one sigma. (5 % would refuse half the centre of the Plexiglas 3 mm hole, whose
@@ -106,7 +106,7 @@ def beyond_window(tm: ThicknessMap, alpha: float, window_s: float) -> ThicknessM
     The rear wall shows in a flash response once t > L^2 / (4 alpha) (the first image
     source adds 2 exp(-L^2 / (alpha t)) > 3.7 %); a thicker wall's number is extrapolation.
     """
-    beyond = np.isfinite(tm.thickness_m) & (tm.thickness_m**2 / alpha > _MAX_WINDOWS * window_s)
+    beyond = np.isfinite(tm.thickness_m) & (tm.thickness_m**2 / alpha > MAX_WINDOWS * window_s)
     if not beyond.any():
         return tm
     flags, reasons = tm.flags.copy(), tm.reasons.copy()

@@ -59,6 +59,9 @@ class Material:
     fitted: bool = False
     sound_thickness_m: float | None = None
     fit_misfit: float | None = None
+    # Set when the sound reference is taken as semi-infinite (thermal.analysis_reference): the
+    # depths hold for any sound wall at least this thick, m.
+    semi_infinite_reference_m: float | None = None
 
     def forward(self, heating: Heating) -> Forward:
         """Forward model of this material under ``heating`` (times since its start): the same
@@ -75,6 +78,7 @@ class Material:
             fitted=self.fitted,
             sound_thickness_m=self.sound_thickness_m,
             fit_misfit=self.fit_misfit,
+            semi_infinite_reference_m=self.semi_infinite_reference_m,
         )
 
 

@@ -75,10 +75,11 @@ def slab_forward(diffusivity_m2s: float, heating: Heating, biot: float = 0.0) ->
     return forward
 
 
-def _impedance_ratio(p: np.ndarray, ratio_l: float, tau_ref_s: float) -> np.ndarray:
-    """``Z_L(p) / Z_ref(p)`` of two slabs of one material, ``ratio_l = L / L_ref``."""
-    r_ref = np.sqrt(p * tau_ref_s)
-    e_l, e_ref = np.exp(-2.0 * ratio_l * r_ref), np.exp(-2.0 * r_ref)
+def _impedance_ratio(p: np.ndarray, tau_l_s: float, tau_ref_s: float | None) -> np.ndarray:
+    """``Z_L(p) / Z_ref(p)`` of two slabs of one material (diffusion times ``tau``); a
+    semi-infinite reference (``tau_ref_s`` None) has ``e_ref = 0``: ``coth(sqrt(p tau_L))``."""
+    e_l = np.exp(-2.0 * np.sqrt(p * tau_l_s))
+    e_ref = 0.0 if tau_ref_s is None else np.exp(-2.0 * np.sqrt(p * tau_ref_s))
     return np.asarray((1.0 + e_l) * (1.0 - e_ref) / ((1.0 - e_l) * (1.0 + e_ref)))
 
 
@@ -86,11 +87,12 @@ def reference_forward(
     times_s: np.ndarray,
     reference_rise: np.ndarray,
     diffusivity_m2s: float,
-    reference_thickness_m: float,
+    reference_thickness_m: float | None,
 ) -> SlabForward:
     """Forward model that takes the sound reference's own curve as the input.
 
-    The reference (an adiabatic slab of known ``reference_thickness_m``) and a wall of
+    The reference (an adiabatic slab of known ``reference_thickness_m``, or None: a
+    semi-infinite body, a wall whose rear the record never reaches) and a wall of
     thickness L see the same flux q, so ``T_L = T_ref * L^-1[Z_L / Z_ref]``: whatever the
     lamp did (warm-up, lag, a flux that drifts over a long step) is taken from the data
     instead of being modelled. The convolution runs over the increments of ``T_ref`` with
@@ -106,13 +108,13 @@ def reference_forward(
     t = np.asarray(times_s, dtype=np.float64)
     increments = np.diff(np.asarray(reference_rise, dtype=np.float64), prepend=0.0)
     lags = t - t[0]
-    tau_ref = reference_thickness_m**2 / diffusivity_m2s
+    tau_ref = None if reference_thickness_m is None else reference_thickness_m**2 / diffusivity_m2s
 
     def forward(thickness_m: float, times: np.ndarray) -> np.ndarray:
         if times.shape != t.shape or not np.allclose(times, t):
             raise AnalysisError("reference_forward is built for one window: pass its times_s")
-        ratio = thickness_m / reference_thickness_m
-        step = invert_laplace(lambda p: _impedance_ratio(p, ratio, tau_ref) / p, lags)
+        tau_l = thickness_m**2 / diffusivity_m2s
+        step = invert_laplace(lambda p: _impedance_ratio(p, tau_l, tau_ref) / p, lags)
         step[0] = 1.0
         return np.asarray(np.convolve(increments, step)[: t.size])
 
