@@ -47,6 +47,7 @@ from thermal.analysis_options import (
     resolved_material,
     resolved_window,
 )
+from thermal.analysis_reach import within_reach
 from thermal.analysis_reference import nominal_reference, semi_infinite_reference
 from thermal.analysis_result import AnalysisResult
 from thermal.defects import (
@@ -295,6 +296,13 @@ def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Mate
     return semi if semi is not None else (material, material.forward(su.heating))
 
 
+# Gaussian smoothing (px) of the early-frame amplitude of the time-domain fit: its 5 frames'
+# noise (~1 % at 45 mK on the Plexiglas record) otherwise reads as a wall (the 3 mm hole's
+# centre scattered 2.6-5.2 mm, 1-sigma 0.75 mm; 1 px: 0.29 mm). Lamp and emissivity patterns
+# vary over more than a pixel.
+_AMP_PX = 1.0
+
+
 def _thickness(
     su: _Setup, res: PPTResult, material: Material, forward: Forward, ppt_opts: PPTOptions
 ) -> tuple[ThicknessMap, float, np.ndarray]:
@@ -308,7 +316,11 @@ def _thickness(
         tm, c1 = blind_thickness_map(seq, res, forward, alpha, c1, ppt_opts, su.heating, opts)
         grid = np.geomspace(opts.grid_min_m, opts.grid_max_m, _ADEQUACY_GRID)
     elif material.model == "slab_relative_to_reference":
-        tm = time_domain_thickness(seq.frames, seq.times_s, forward, grid, limits=limits)
+        tm = time_domain_thickness(
+            seq.frames, seq.times_s, forward, grid, limits=limits, amplitude_smoothing_px=_AMP_PX
+        )
+        alpha = material.diffusivity_m2s
+        tm = within_reach(tm, seq.frames, seq.times_s, forward, grid, su.noise, alpha, _AMP_PX)
     else:
         table = build_phase_table(forward, grid, seq.times_s, seq.dt_s, ppt_opts)
         tm = model_thickness(res, table, limits=limits)

@@ -198,6 +198,25 @@ def test_plexiglas_sound_area_found_or_any_strip(
         assert summary["thickness"]["reasons"].get("imprecise", 0) > 0
 
 
+def test_plexiglas_depths_with_only_the_excitation_and_diffusivity(
+    shared_data: Path, tmp_path: Path
+) -> None:
+    # issue 21's options, nothing else: the stated step misses the sound curve (the lamp
+    # warms up and drifts), so the sound area's curve is the input with the sound wall beyond
+    # the record's reach (thermal.analysis_reference) [1.14, 1.98, 3.28 mm; 1.92 mm for the
+    # 1 mm hole and the others unresolved before]
+    src = _file(shared_data, "sample32x32.mat")
+    summary = _run(src, tmp_path, "--excitation", "step", "--diffusivity-m2s", "1.1e-7")
+    material = summary["material"]
+    assert material["model"] == "slab_relative_to_reference"
+    assert material["semi_infinite_reference_m"] == pytest.approx(4.67e-3, rel=0.01)
+    z = np.load(tmp_path / "thickness_m.npy")
+    centres = [z[12:20, 32 * t + 12 : 32 * t + 20] for t in range(3)]
+    assert all(np.isfinite(c).mean() >= 0.5 for c in centres)  # all three given
+    _assert_hole_depths(z)
+    _assert_sound_plate(np.load(tmp_path / "flags.npy"), z)
+
+
 def _assert_sound_plate(flags: np.ndarray, z: np.ndarray) -> None:
     """The 5 mm plate outside the holes: within 10 % or >= 95 % unresolved. The holes (15 mm,
     ~20 px: the 1 mm hole's defect region) are taken out with 2 px to spare each side."""
