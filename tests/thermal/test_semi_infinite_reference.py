@@ -14,8 +14,8 @@ import pytest
 
 from api_schemas.analysis import AnalysisOptionsModel
 from thermal.analysis import analyse
-from thermal.analysis_reference import stated_misfit
 from thermal.analysis_options import Material
+from thermal.analysis_reference import stated_misfit
 from thermal.heating import Heating
 from thermal.quadrupole import invert_laplace
 from thermal.slab import reference_forward, slab_response, slab_transform
