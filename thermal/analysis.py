@@ -31,6 +31,7 @@ from thermal.adequacy import (
     temporal_noise,
 )
 from thermal.analysis_maps import (
+    MAX_WINDOWS,
     beyond_window,
     blind_thickness_map,
     depths_from_thickness,
@@ -50,6 +51,7 @@ from thermal.analysis_options import (
 from thermal.analysis_reach import within_reach
 from thermal.analysis_reference import nominal_reference, semi_infinite_reference
 from thermal.analysis_result import AnalysisResult
+from thermal.defect_walls import with_wall_losses
 from thermal.defects import (
     DefectMap,
     DefectOptions,
@@ -65,6 +67,7 @@ from thermal.ppt import PPTOptions, PPTResult, ppt, ppt_sequence
 from thermal.preprocess import CoolingSequence, PreprocessOptions, cooling_sequence
 from thermal.thermogram import Thermogram
 from thermal.thickness import (
+    OK,
     Forward,
     ThicknessLimits,
     ThicknessMap,
@@ -361,7 +364,26 @@ def _checked(
     # +6 to +8 %, so it is reported as model_misfit, not as a thickness.
     sound_misfit = bool(material.fitted and (material.fit_misfit or 0.0) > opts.max_misfit)
     merged = merge_flags(tm, adequacy, defects, su.signal, sound_misfit, lateral)
+    if _sound_beyond_reach(su, material):
+        halo = max(1, int(np.ceil(2 * opts.defect_smoothing_px)))  # the time detector's
+        more = with_wall_losses(defects, merged.flags == OK, DefectOptions().min_pixels, halo)
+        if more is not defects:
+            defects = depths_from_thickness(more, tm, adequacy.fails)
+            merged = merge_flags(tm, adequacy, defects, su.signal, sound_misfit, lateral)
     return merged, adequacy, defects
+
+
+def _sound_beyond_reach(su: _Setup, material: Material) -> bool:
+    """The sound area's curve is the model's input and its wall (semi-infinite, or the typed
+    nominal) lies beyond the record's reach: every resolved wall is a wall loss
+    (thermal.defect_walls)."""
+    if material.model != "slab_relative_to_reference":
+        return False
+    if material.semi_infinite_reference_m is not None:
+        return True
+    nominal = su.opts.nominal_thickness_m
+    reach = np.sqrt(MAX_WINDOWS * material.diffusivity_m2s * float(su.seq.times_s[-1]))
+    return nominal is not None and nominal >= reach
 
 
 def analyse(

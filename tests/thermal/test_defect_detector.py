@@ -10,6 +10,8 @@
   both found, at their own times, and the rest stays sound.
 - A sound plate under a lamp spot (3-D explicit finite differences written here, as in
   test_adequacy_held_out; relative irradiance 0.8-1, mild, and 0.27-1): no defect region.
+- Wall losses (thermal.defect_walls): an accepted patch apart from the found regions is added,
+  one on a region's flank or below the minimum size is not.
 """
 
 from __future__ import annotations
@@ -150,3 +152,27 @@ def test_lamp_spot_on_a_sound_plate_gives_no_defect(low: float) -> None:
     t = np.arange(1, rise.shape[0] + 1) / 20.0
     found = detect_defects_in_time(rise, t, earliest_s=3 * 0.05)
     assert not found.regions and not found.defects.any()
+
+
+def test_wall_losses_are_added_apart_from_found_regions() -> None:
+    # thermal.defect_walls: an "ok" patch away from the found region becomes a region; one on
+    # the found region's flank (within its halo) and one below min_pixels do not
+    from thermal.defect_walls import with_wall_losses
+    from thermal.defects import DefectMap, DefectRegion
+
+    labels = np.zeros((30, 60), dtype=np.int32)
+    labels[5:15, 5:15] = 1
+    found = DefectMap(
+        labels > 0, np.zeros(labels.shape), (DefectRegion(100, (9.5, 9.5), None),), labels
+    )
+    ok = np.zeros(labels.shape, dtype=bool)
+    ok[5:15, 17:20] = True  # 2 px from the found region: its flank
+    ok[10:20, 35:45] = True  # a separate wall loss
+    ok[25:27, 55:57] = True  # 4 px: below min_pixels
+    more = with_wall_losses(found, ok, min_pixels=5, halo_px=6)
+    assert len(more.regions) == 2 and more.regions[1].pixels == 100
+    assert more.regions[1].centroid_px == pytest.approx((39.5, 14.5))
+    np.testing.assert_array_equal(
+        more.labels == 2, np.pad(np.ones((10, 10)), ((10, 10), (35, 15))) > 0
+    )
+    assert with_wall_losses(found, np.zeros(labels.shape, dtype=bool), 5, 6) is found

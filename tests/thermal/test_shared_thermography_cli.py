@@ -198,15 +198,16 @@ def test_plexiglas_sound_area_found_or_any_strip(
         assert summary["thickness"]["reasons"].get("imprecise", 0) > 0
 
 
-def test_plexiglas_depths_with_only_the_excitation_and_diffusivity(
+def test_plexiglas_with_only_the_excitation_and_diffusivity(
     shared_data: Path, tmp_path: Path
 ) -> None:
-    # issue 21's options, nothing else: the stated step misses the sound curve (the lamp
-    # warms up and drifts), so the sound area's curve is the input with the sound wall beyond
-    # the record's reach (thermal.analysis_reference) [1.14, 1.98, 3.28 mm; 1.92 mm for the
-    # 1 mm hole and the others unresolved before]
+    # issue 21's options, nothing else (no --nominal-thickness-m, no --reference)
     src = _file(shared_data, "sample32x32.mat")
     summary = _run(src, tmp_path, "--excitation", "step", "--diffusivity-m2s", "1.1e-7")
+    # (a) the stated step misses the sound curve (the lamp warms up and drifts: 7.5 %), so
+    # the sound area's curve is the input with the sound wall beyond the record's reach
+    # (thermal.analysis_reference) [1.14, 1.98, 3.28 mm; before: 1.92 mm for the 1 mm hole,
+    # the others unresolved]
     material = summary["material"]
     assert material["model"] == "slab_relative_to_reference"
     assert material["semi_infinite_reference_m"] == pytest.approx(4.67e-3, rel=0.01)
@@ -214,7 +215,18 @@ def test_plexiglas_depths_with_only_the_excitation_and_diffusivity(
     centres = [z[12:20, 32 * t + 12 : 32 * t + 20] for t in range(3)]
     assert all(np.isfinite(c).mean() >= 0.5 for c in centres)  # all three given
     _assert_hole_depths(z)
-    _assert_sound_plate(np.load(tmp_path / "flags.npy"), z)
+    flags = np.load(tmp_path / "flags.npy")
+    _assert_sound_plate(flags, z)  # [0 of 1344 px "ok"]
+    # (b) all three holes in defects.npy and no other region: the 1 and 2 mm holes by their
+    # slope contrast, the 3 mm one as a wall loss (resolved walls where the sound wall is
+    # beyond the reach: thermal.defect_walls) [399, 399, 313 px; its depth 3.32 mm]
+    defects = np.load(tmp_path / "defects.npy")
+    assert all(defects[12:20, 32 * t + 12 : 32 * t + 20].mean() > 0.5 for t in range(3))
+    regions = summary["defects"]["regions"]
+    assert len(regions) == 3, regions
+    deep = min(regions, key=lambda r: abs(r["centroid_px"][0] - 80))
+    assert deep["depth_m"] == pytest.approx(3e-3, rel=0.15)
+    assert not (flags == 0).any()  # every wall resolved here is a defect's
 
 
 def _assert_sound_plate(flags: np.ndarray, z: np.ndarray) -> None:
