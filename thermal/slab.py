@@ -110,12 +110,19 @@ def reference_forward(
     lags = t - t[0]
     tau_ref = None if reference_thickness_m is None else reference_thickness_m**2 / diffusivity_m2s
 
+    # The fit, the reach test and the adequacy check ask for the same walls: each curve once.
+    curves: dict[float, np.ndarray] = {}
+
     def forward(thickness_m: float, times: np.ndarray) -> np.ndarray:
-        if times.shape != t.shape or not np.allclose(times, t):
+        if times is not times_s and (times.shape != t.shape or not np.allclose(times, t)):
             raise AnalysisError("reference_forward is built for one window: pass its times_s")
-        tau_l = thickness_m**2 / diffusivity_m2s
-        step = invert_laplace(lambda p: _impedance_ratio(p, tau_l, tau_ref) / p, lags)
-        step[0] = 1.0
-        return np.asarray(np.convolve(increments, step)[: t.size])
+        key = float(thickness_m)
+        if key not in curves:
+            tau_l = key**2 / diffusivity_m2s
+            step = invert_laplace(lambda p: _impedance_ratio(p, tau_l, tau_ref) / p, lags)
+            step[0] = 1.0
+            curves[key] = np.asarray(np.convolve(increments, step)[: t.size])
+            curves[key].setflags(write=False)
+        return curves[key]
 
     return forward

@@ -104,6 +104,11 @@ def test_depths_under_a_drifting_lamp_without_a_nominal() -> None:
     for _, rows, cols in PATCHES:
         sound[rows, cols] = False
     assert (result.thickness.flags[sound] == 0).mean() <= 0.05
+    # both patches are defect regions with their depths, nothing else is [60 and 64 px;
+    # 0.995 and 2.004 mm]
+    regions = sorted(result.defects.regions, key=lambda r: r.centroid_px[0])
+    assert len(regions) == 2, regions
+    assert [r.depth_m for r in regions] == pytest.approx([1e-3, 2e-3], rel=0.03)
 
 
 def test_a_true_step_keeps_the_plain_model() -> None:
@@ -113,3 +118,51 @@ def test_a_true_step_keeps_the_plain_model() -> None:
     assert result.material.semi_infinite_reference_m is None
     depths = _patch_depths(result.thickness.thickness_m)
     assert depths == pytest.approx([1e-3, 2e-3], rel=0.03), depths
+
+
+def _spot_step_plate(low: float, size: int = 32, pitch_m: float = 0.75e-3) -> Thermogram:
+    """A uniform 5 mm plate (alpha 1.1e-7, isotropic, adiabatic faces) under a step whose
+    irradiance is an off-centre Gaussian spot falling to ``low`` at the farthest pixel and
+    whose lamp warms up over 1.5 s, by explicit 3-D finite differences written here (20 cells
+    through the wall, the front face the first cell's centre); 5 cold frames, 50 s at 5 Hz,
+    45 mK (the Plexiglas record's noise), seeded."""
+    nz = 20
+    dz = SOUND_M / nz
+    dt_max = 0.9 / (2.0 * ALPHA * (2.0 / pitch_m**2 + 1.0 / dz**2))
+    steps = int(np.ceil(1.0 / RATE / dt_max))
+    dt = 1.0 / RATE / steps
+    yy, xx = np.mgrid[0:size, 0:size] * pitch_m
+    cx, cy = 0.3 * size * pitch_m, 0.35 * size * pitch_m
+    r2 = (xx - cx) ** 2 + (yy - cy) ** 2
+    irr = np.exp(-r2 / (2.0 * r2.max() / (2.0 * np.log(1.0 / low))))
+    temp = np.zeros((nz, size, size))
+    n = round(RECORD_S * RATE)
+    out = np.zeros((COLD + n, size, size))
+    for i in range(n):
+        for k in range(steps):
+            t = i / RATE + (k + 1) * dt
+            # 1 K/s of front-cell heating at the spot's peak once the lamp is warm
+            temp[0] += dt * (1.0 - np.exp(-t / 1.5)) * irr
+            p = np.pad(temp, 1, mode="edge")
+            lap = (p[2:, 1:-1, 1:-1] - 2 * temp + p[:-2, 1:-1, 1:-1]) / dz**2
+            lap += (p[1:-1, 2:, 1:-1] - 2 * temp + p[1:-1, :-2, 1:-1]) / pitch_m**2
+            lap += (p[1:-1, 1:-1, 2:] - 2 * temp + p[1:-1, 1:-1, :-2]) / pitch_m**2
+            temp = temp + ALPHA * dt * lap
+        out[COLD + i] = temp[0]
+    scale = 30.0 / float(np.median(out[-1]))  # ~30 K at the end, as the Plexiglas sample
+    noise = np.random.default_rng(3).normal(0.0, 0.045, out.shape)
+    times = np.arange(out.shape[0]) / RATE
+    return Thermogram(295.0 + scale * out + noise, times, "K", COLD / RATE, None, COLD)
+
+
+@pytest.mark.parametrize("low", [0.8, 0.27])
+def test_a_lamp_spot_on_a_plate_beyond_reach_gives_no_wall_loss(low: float) -> None:
+    # the sound reference semi-infinite (the lamp warms up), no pixel pitch (no lateral
+    # check, as on the Plexiglas file): lateral flow under the spot must not read as resolved
+    # walls, which would be wall-loss regions (thermal.defect_walls) [none; without the
+    # reach test (thermal.analysis_reach) 8 and 6 false regions of 5-87 px]
+    opts = AnalysisOptionsModel(excitation="step", diffusivity_m2s=ALPHA)
+    result = analyse(_spot_step_plate(low), opts)
+    assert result.material.semi_infinite_reference_m is not None
+    assert not result.defects.regions, result.defects.regions
+    assert (result.thickness.flags == 0).mean() <= 0.05
