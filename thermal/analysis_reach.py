@@ -84,10 +84,10 @@ def within_reach(
         var_amp = shrink * var[idx] * n_early / far_early**2
         spread = var[idx] * np.einsum("pn,pn->p", d, d) + var_amp * (d @ far) ** 2
         beyond[idx] = rd <= Z_REACH * np.sqrt(np.maximum(spread, 1e-300))
-    beyond = beyond.reshape(tm.thickness_m.shape)
     if not beyond.any():
         return tm
+    mask = beyond.reshape(tm.thickness_m.shape)
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
-    flags[beyond] = UNRESOLVED
-    reasons[beyond] = Reason.NO_CONTRAST
+    flags[mask] = UNRESOLVED
+    reasons[mask] = Reason.NO_CONTRAST
     return tm.with_flags(flags, reasons)

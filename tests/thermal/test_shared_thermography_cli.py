@@ -12,17 +12,26 @@ Plexiglas manual's hole depths). Stated results (asserted; measured values in br
   (model_misfit, or defect) [all 10,000]; its defect is found: IoU >= 0.5 [0.658], AUC above
   the peer's 0.795 [0.988]. With ``--fit-material`` the fitted slab misses
   the sound area's own curve by 2.1 % (in-plane flow, not a loss): still no OK wall.
-- Plexiglas (5 mm PMMA, step heating), ``--excitation step --diffusivity-m2s 1.1e-7`` with a
-  sound strip as the reference of known 5 mm: each hole centre's depth within 15 % of 1, 2,
-  3 mm and in that order [1.14, 2.02, 3.14 mm]; the same without --reference (the sound area
-  found automatically) [1.14, 2.07, 3.15] and with the left strip [1.15, 1.98, 3.13]. With
-  a sound strip as ``--reference`` all three holes are in ``defects.npy``; with the sound
-  level estimated (no --reference) the 1 and 2 mm holes are, the 3 mm one is not (at the
-  record's 50 s its slope contrast is ~1 sigma of the whole view's spread).
-- Plexiglas sound plate (outside the three holes), with ``--nominal-thickness-m 5e-3`` and the
-  sound area found: 5 mm within 10 % or >= 95 % unresolved [5 of 1344 px "ok", 99.6 %
-  unresolved, mostly "imprecise": a 1-sigma above 10 % of the wall; they read 2.4-4.5 mm
-  "ok" before, the 50 s record being 0.22 of the plate's diffusion time].
+- Plexiglas (5 mm PMMA, step heating), only ``--excitation step --diffusivity-m2s 1.1e-7``
+  (issue 21's options): the stated step misses the sound area's curve by 7.5 % (the lamp
+  warms up and drifts), so that curve is the model's input with the sound wall beyond the
+  record's reach (4.67 mm, taken as semi-infinite: thermal.analysis_reference); each hole
+  centre's depth within 15 % of 1, 2, 3 mm and in that order [1.14, 1.98, 3.28 mm; before:
+  1.92 mm for the 1 mm hole, the others unresolved]; all three holes in ``defects.npy`` and
+  no other region, the 1 and 2 mm ones by their slope contrast, the 3 mm one as a wall loss
+  (thermal.defect_walls) [399, 399, 313 px; its depth 3.32 mm; before: the 3 mm hole
+  missing, its slope contrast at 50 s ~1.5-1.9 sigma of the sound pixels' spread]; no "ok"
+  wall anywhere [0 of 3072 px].
+- The same with ``--nominal-thickness-m 5e-3`` and a sound strip as the reference of known
+  5 mm [1.14, 1.96, 3.15 mm]; the sound area found automatically [1.14, 1.98, 3.27] and the
+  left strip [1.15, 1.99, 3.29]. With a sound strip as ``--reference`` all three holes are in
+  ``defects.npy`` by their slope contrast; with the nominal and the sound level estimated the
+  3 mm one is a wall loss, as without the nominal.
+- Plexiglas sound plate (outside the three holes): 5 mm within 10 % or >= 95 % unresolved
+  [no --nominal and the sound area found: 0 of 1344 px "ok"; with the bottom strip as the
+  reference 52 "ok" at a median 3.28 mm, 96.1 % unresolved, mostly beyond the reach or
+  "imprecise": a 1-sigma above 10 % of the wall; they read 2.4-4.5 mm "ok" before the 50 s
+  record was known to be 0.22 of the plate's diffusion time].
 """
 
 from __future__ import annotations
@@ -173,7 +182,7 @@ def test_plexiglas_hole_depths(shared_data: Path, tmp_path: Path) -> None:
     assert exc["start_s"] <= 0.2  # detected within a frame of the record's start (5 Hz)
     assert summary["pulse"]["window"] == "from_pulse_start"
     _assert_hole_depths(np.load(tmp_path / "thickness_m.npy"))
-    # against the user's sound strip all three holes are defects [1.14, 1.95, 3.14 mm]
+    # against the user's sound strip all three holes are defects [1.14, 1.96, 3.15 mm]
     defects = np.load(tmp_path / "defects.npy")
     assert all(defects[12:20, 32 * t + 12 : 32 * t + 20].mean() > 0.5 for t in range(3))
 
@@ -183,8 +192,9 @@ def test_plexiglas_sound_area_found_or_any_strip(
     shared_data: Path, tmp_path: Path, reference: str | None
 ) -> None:
     # without --reference the sound area is found (thermal.analysis.sound_area); a user's
-    # left edge strip gives the same within 15 % [auto 1.14, 2.07, 3.15; the top strip 1.17
-    # (+17 %), 2.11, 3.40: the automatic area is the one to trust]
+    # left edge strip gives the same within 15 % [auto 1.14, 1.98, 3.27; the top strip 1.17
+    # (+17 %), 2.07 and the 3 mm hole not given (the strip runs along the holes' flanks): the
+    # automatic area is the one to trust]
     src = _file(shared_data, "sample32x32.mat")
     args = ["--excitation", "step", "--diffusivity-m2s", "1.1e-7", "--nominal-thickness-m", "5e-3"]
     summary = _run(src, tmp_path, *args, *(("--reference", reference) if reference else ()))
@@ -193,7 +203,7 @@ def test_plexiglas_sound_area_found_or_any_strip(
     if reference is None:
         defects = np.load(tmp_path / "defects.npy")
         held = [defects[12:20, 32 * t + 12 : 32 * t + 20].mean() > 0.5 for t in range(3)]
-        assert held[:2] == [True, True], held
+        assert held == [True, True, True], held  # the 3 mm hole a wall loss [was missing]
         _assert_sound_plate(np.load(tmp_path / "flags.npy"), z)
         assert summary["thickness"]["reasons"].get("imprecise", 0) > 0
 
