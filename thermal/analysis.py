@@ -278,10 +278,9 @@ def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Mate
     the plain one, or the sound area's curve as the input (thermal.analysis_reference)."""
     opts, seq = su.opts, su.seq
     material = resolved_material(opts)
-    # Without a nominal or a fit, only a step heated to the end may need the sound curve.
-    relative = opts.method == "model" and su.heating.heats_to_the_end
-    if not opts.fit_material and opts.nominal_thickness_m is None and not relative:
-        return material, material.forward(su.heating)  # no sound area needed
+    plain = material, material.forward(su.heating)
+    if not opts.fit_material and opts.nominal_thickness_m is None:
+        return _semi_infinite_or_plain(su, defects, shape, material) or plain
     sound = (
         _box_mask(shape, opts.reference) if opts.reference else sound_area(seq, su.signal, defects)
     )
@@ -289,14 +288,38 @@ def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Mate
         # with a nominal, the fit took the diffusivity from it
         material = _fit_material(seq, su.heating, material, sound, opts)
         return material, material.forward(su.heating)
-    curve = _sound_curve(seq, sound)
-    if opts.nominal_thickness_m is not None:
-        return nominal_reference(
-            seq.times_s, curve, su.heating, material, opts.nominal_thickness_m, opts.max_misfit
-        )
+    assert opts.nominal_thickness_m is not None
+    return nominal_reference(
+        seq.times_s,
+        _sound_curve(seq, sound),
+        su.heating,
+        material,
+        opts.nominal_thickness_m,
+        opts.max_misfit,
+    )
+
+
+def _semi_infinite_or_plain(
+    su: _Setup, defects: DefectMap, shape: tuple[int, int], material: Material
+) -> tuple[Material, Forward] | None:
+    """Without a nominal or a fit: the semi-infinite sound reference of a step heated to the
+    end (thermal.analysis_reference), or None (the plain model; also when the view holds no
+    sound area, e.g. a 1-D probe record)."""
+    opts = su.opts
+    if opts.method != "model" or material.model != "slab" or not su.heating.heats_to_the_end:
+        return None
+    if opts.reference is not None:
+        sound = _box_mask(shape, opts.reference)
+    else:
+        try:
+            sound = sound_area(su.seq, su.signal, defects)
+        except AnalysisError:
+            return None
+    curve = _sound_curve(su.seq, sound)
     grid = (opts.grid_min_m, opts.grid_max_m)
-    semi = semi_infinite_reference(seq.times_s, curve, su.heating, material, grid, opts.max_misfit)
-    return semi if semi is not None else (material, material.forward(su.heating))
+    return semi_infinite_reference(
+        su.seq.times_s, curve, su.heating, material, grid, opts.max_misfit
+    )
 
 
 # Gaussian smoothing (px) of the early-frame amplitude of the time-domain fit: its 5 frames'
