@@ -57,6 +57,13 @@ CASES: list[tuple[str, str, list[str], str]] = [
         ["--diffusivity-m2s", ALPHA_HOST, "--fit-material"],
         "sim",
     ),
+    # issue 21's options: no nominal, no reference (thermal.analysis_reference)
+    (
+        "sample32x32.mat",
+        "holes 1/2/3 mm",
+        ["--excitation", "step", "--diffusivity-m2s", "1.1e-7"],
+        "pmma",
+    ),
     (
         "sample32x32.mat",
         "holes 1/2/3 mm",

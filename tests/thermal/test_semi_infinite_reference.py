@@ -166,3 +166,14 @@ def test_a_lamp_spot_on_a_plate_beyond_reach_gives_no_wall_loss(low: float) -> N
     assert result.material.semi_infinite_reference_m is not None
     assert not result.defects.regions, result.defects.regions
     assert (result.thickness.flags == 0).mean() <= 0.05
+
+
+def test_a_probe_record_without_a_sound_area_keeps_the_plain_model() -> None:
+    # one pixel (a 1-D probe): no sound area to take a curve from, so no semi-infinite
+    # reference, and no error; the warm-up lamp's curve then misfits the plain model
+    th = _record(lamp_s=1.5, drift_per_s=0.01)
+    probe = Thermogram(th.frames[:, 8:9, 8:9], th.times_s, "K", th.pulse_start_s, None, COLD)
+    result = analyse(probe, AnalysisOptionsModel(excitation="step", diffusivity_m2s=ALPHA))
+    assert result.material.model == "slab"
+    # unresolved as model_misfit, not a wrong "ok" wall [misfit 10.7 %]
+    assert (result.thickness.flags[0, 0], result.thickness.reasons[0, 0]) == (3, 7)
