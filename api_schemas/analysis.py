@@ -88,7 +88,9 @@ class AnalysisOptionsModel(Frozen):
         "curve becomes the model's input, so the lamp's real time course (warm-up, drift over "
         "a long step) is taken from the data, not assumed. The sound area is the reference "
         "box, or found automatically (thermal.analysis.sound_area: pixels with signal, off "
-        "the defects, with the typical late rise).",
+        "the defects, with the typical late rise). Without it, a step heated to the end whose "
+        "stated slab misses the sound curve takes that curve as the input with the sound wall "
+        "semi-infinite (thermal.analysis_reference).",
     )
     c1: float | None = Field(
         default=None,

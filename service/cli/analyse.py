@@ -33,8 +33,12 @@ Which options matter:
 
 - --method model (default): --grid-min-m / --grid-max-m / --grid-size (the model table),
   --fit-material (losses, lag and diffusion time fitted on the sound area),
-  --nominal-thickness-m (with --reference: the sound area's curve becomes the model input;
-  with --fit-material: the diffusivity is fitted), --max-misfit (adequacy check).
+  --nominal-thickness-m (the sound area's curve, --reference or found, becomes the model
+  input; with --fit-material: the diffusivity is fitted), --max-misfit (adequacy check).
+  A step heated to the end without a nominal: when the stated step misses the sound curve
+  (a real lamp warms up and drifts), that curve is the input with the sound wall beyond the
+  record's reach (semi-infinite; summary material.semi_infinite_reference_m), and the walls
+  resolved there are wall-loss defects.
 
 - --method blind: --c1 (default pi/2 from the pulse start, 1.82 for the cooling),
   --calibrate-c1, --window, --extension, --zero-pad-factor.
