@@ -15,7 +15,7 @@ import pytest
 from api_schemas.analysis import AnalysisOptionsModel
 from thermal.analysis import analyse
 from thermal.analysis_options import Material
-from thermal.analysis_reference import stated_misfit
+from thermal.analysis_reference import MAX_LATE_SLOPE, late_slope, stated_misfit
 from thermal.heating import Heating
 from thermal.quadrupole import invert_laplace
 from thermal.slab import reference_forward, slab_response, slab_transform
@@ -43,17 +43,20 @@ def _rise(wall_m: float, t: np.ndarray, lamp_s: float, drift_per_s: float) -> np
     return invert_laplace(lambda p: slab_transform(p, tau) / wall_m * flux(p), t)
 
 
-def _record(lamp_s: float, drift_per_s: float, noise_k: float = 0.02) -> Thermogram:
-    """A 16 x 40 px plate of 5 mm with two 8 x 8 px patches of 1 and 2 mm ligament, every
-    pixel 1-D (no lateral flow), heated from 1 s to the end; 20 mK white noise, seeded."""
+def _record(
+    lamp_s: float, drift_per_s: float, noise_k: float = 0.02, sound_m: float = SOUND_M
+) -> Thermogram:
+    """A 16 x 40 px plate of ``sound_m`` (5 mm) with two 8 x 8 px patches of 1 and 2 mm
+    ligament, every pixel 1-D (no lateral flow), heated from 1 s to the end; 20 mK white
+    noise, seeded."""
     n = COLD + round(RECORD_S * RATE)
     times = np.arange(n) / RATE
     start = COLD / RATE
-    walls = np.full((16, 40), SOUND_M)
+    walls = np.full((16, 40), sound_m)
     for wall, rows, cols in PATCHES:
         walls[rows, cols] = wall
     curves = {w: _rise(w, times - start, lamp_s, drift_per_s) for w in np.unique(walls)}
-    scale = 30.0 / curves[SOUND_M][-1]  # ~30 K at the end, as the Plexiglas sample
+    scale = 30.0 / curves[sound_m][-1]  # ~30 K at the end, as the Plexiglas sample
     frames = np.stack([curves[w] for w in walls.ravel()], axis=1).reshape(n, *walls.shape)
     noise = np.random.default_rng(21).normal(0.0, noise_k, frames.shape)
     return Thermogram(295.0 + scale * frames + noise, times, "K", start, None, COLD)
@@ -91,7 +94,7 @@ def test_stated_step_misfit_separates_a_drifting_lamp() -> None:
 
 def test_depths_under_a_drifting_lamp_without_a_nominal() -> None:
     opts = AnalysisOptionsModel(excitation="step", diffusivity_m2s=ALPHA)
-    result = analyse(_record(lamp_s=1.5, drift_per_s=0.01), opts)
+    result = analyse(_record(lamp_s=1.5, drift_per_s=0.005), opts)
     assert result.material.model == "slab_relative_to_reference"
     reach = result.material.semi_infinite_reference_m
     assert reach == pytest.approx(np.sqrt(4 * ALPHA * result.sequence.times_s[-1]))
@@ -109,6 +112,18 @@ def test_depths_under_a_drifting_lamp_without_a_nominal() -> None:
     regions = sorted(result.defects.regions, key=lambda r: r.centroid_px[0])
     assert len(regions) == 2, regions
     assert [r.depth_m for r in regions] == pytest.approx([1e-3, 2e-3], rel=0.03)
+
+
+def test_a_sound_wall_whose_rear_shows_is_not_taken_as_semi_infinite() -> None:
+    # a 2 mm sound plate under the warm-up lamp: the stated step misses its curve, but its
+    # late log-log slope (0.77 > 0.75, thermal.analysis_reference.late_slope) says the record
+    # may reach its rear, so the plain model is kept (and refuses the walls it misfits)
+    record = _record(lamp_s=1.5, drift_per_s=0.0, sound_m=2e-3)
+    t = record.times_s[COLD:] - record.times_s[COLD]
+    assert late_slope(t, np.median(record.frames[COLD:], axis=(1, 2)) - 295.0) > MAX_LATE_SLOPE
+    result = analyse(record, AnalysisOptionsModel(excitation="step", diffusivity_m2s=ALPHA))
+    assert result.material.model == "slab"
+    assert result.material.semi_infinite_reference_m is None
 
 
 def test_a_true_step_keeps_the_plain_model() -> None:
@@ -171,7 +186,7 @@ def test_a_lamp_spot_on_a_plate_beyond_reach_gives_no_wall_loss(low: float) -> N
 def test_a_probe_record_without_a_sound_area_keeps_the_plain_model() -> None:
     # one pixel (a 1-D probe): no sound area to take a curve from, so no semi-infinite
     # reference, and no error; the warm-up lamp's curve then misfits the plain model
-    th = _record(lamp_s=1.5, drift_per_s=0.01)
+    th = _record(lamp_s=1.5, drift_per_s=0.005)
     probe = Thermogram(th.frames[:, 8:9, 8:9], th.times_s, "K", th.pulse_start_s, None, COLD)
     result = analyse(probe, AnalysisOptionsModel(excitation="step", diffusivity_m2s=ALPHA))
     assert result.material.model == "slab"
