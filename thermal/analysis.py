@@ -67,7 +67,9 @@ from thermal.preprocess import CoolingSequence, PreprocessOptions, cooling_seque
 from thermal.thermogram import Thermogram
 from thermal.thickness import (
     OK,
+    UNRESOLVED,
     Forward,
+    Reason,
     ThicknessLimits,
     ThicknessMap,
     build_phase_table,
@@ -321,6 +323,12 @@ def _checked(
         if more is not defects:
             defects = depths_from_thickness(more, tm, adequacy.fails)
             merged = merge_flags(tm, adequacy, defects, su.signal, sound_misfit, lateral)
+        # An "ok" wall left is on a region's flank (or a speck below min_pixels): the heat
+        # that region holds reaches it sideways, so its number is that heat's, not a wall's.
+        flank = merged.flags == OK
+        flags, reasons = merged.flags.copy(), merged.reasons.copy()
+        flags[flank], reasons[flank] = UNRESOLVED, Reason.LATERAL_FLOW
+        merged = merged.with_flags(flags, reasons)
     return merged, adequacy, defects
 
 

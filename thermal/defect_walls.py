@@ -12,7 +12,8 @@ stands out.
 
 Rule: connected "ok" regions (4-connectivity) of at least ``min_pixels`` that do not touch an
 already found region grown by ``halo_px`` (its flank, where the heat it holds spreads
-sideways) become defect regions.
+sideways) become defect regions. The "ok" walls left (flanks, specks) are made unresolved by
+the caller (thermal.analysis, reason lateral_flow): in such a plate no "ok" wall remains.
 """
 
 from __future__ import annotations
