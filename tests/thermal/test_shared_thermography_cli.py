@@ -28,10 +28,10 @@ Plexiglas manual's hole depths). Stated results (asserted; measured values in br
   ``defects.npy`` by their slope contrast; with the nominal and the sound level estimated the
   3 mm one is a wall loss, as without the nominal.
 - Plexiglas sound plate (outside the three holes): 5 mm within 10 % or >= 95 % unresolved
-  [no --nominal and the sound area found: 0 of 1344 px "ok"; with the bottom strip as the
-  reference 52 "ok" at a median 3.28 mm, 96.1 % unresolved, mostly beyond the reach or
-  "imprecise": a 1-sigma above 10 % of the wall; they read 2.4-4.5 mm "ok" before the 50 s
-  record was known to be 0.22 of the plate's diffusion time].
+  [0 of 1344 px "ok" with or without the nominal and the bottom strip: with the sound wall
+  beyond the reach, an "ok" wall is a wall loss or, on a found region's flank, unresolved as
+  lateral_flow (52 px read "ok" at a median 3.28 mm with the strip before); they read
+  2.4-4.5 mm "ok" before the 50 s record was known to be 0.22 of the plate's diffusion time].
 """
 
 from __future__ import annotations
@@ -185,6 +185,7 @@ def test_plexiglas_hole_depths(shared_data: Path, tmp_path: Path) -> None:
     # against the user's sound strip all three holes are defects [1.14, 1.96, 3.15 mm]
     defects = np.load(tmp_path / "defects.npy")
     assert all(defects[12:20, 32 * t + 12 : 32 * t + 20].mean() > 0.5 for t in range(3))
+    _assert_sound_plate(np.load(tmp_path / "flags.npy"), np.load(tmp_path / "thickness_m.npy"))
 
 
 @pytest.mark.parametrize("reference", [None, "0,0,3,32"])
