@@ -319,7 +319,8 @@ def _checked(
     merged = merge_flags(tm, adequacy, defects, su.signal, sound_misfit, lateral)
     if _sound_beyond_reach(su, material):
         halo = max(1, int(np.ceil(2 * opts.defect_smoothing_px)))  # the time detector's
-        more = with_wall_losses(defects, merged.flags == OK, DefectOptions().min_pixels, halo)
+        ok, walls = merged.flags == OK, merged.thickness_m
+        more = with_wall_losses(defects, ok, DefectOptions().min_pixels, halo, walls)
         if more is not defects:
             defects = depths_from_thickness(more, tm, adequacy.fails)
             merged = merge_flags(tm, adequacy, defects, su.signal, sound_misfit, lateral)

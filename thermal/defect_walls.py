@@ -11,9 +11,13 @@ lengths of a hole), while its wall, fitted against the sound curve over the whol
 stands out.
 
 Rule: connected "ok" regions (4-connectivity) of at least ``min_pixels`` that do not touch an
-already found region grown by ``halo_px`` (its flank, where the heat it holds spreads
-sideways) become defect regions. The "ok" walls left (flanks, specks) are made unresolved by
-the caller (thermal.analysis, reason lateral_flow): in such a plate no "ok" wall remains.
+already found region grown by ``halo_px`` become defect regions. One that touches a single
+found region whose depth is given joins it when its median wall lies within 2 sigma of that
+depth (the rest of that defect, which its contrast image sized smaller: the Plexiglas 3 mm
+hole's tile alone, 50 of ~400 px); otherwise it is that region's flank, where the heat it
+holds spreads sideways (the 1 mm hole's flanks read 3-4 mm). The "ok" walls left (flanks,
+specks) are made unresolved by the caller (thermal.analysis, reason lateral_flow): in such a
+plate no "ok" wall remains.
 """
 
 from __future__ import annotations
@@ -28,26 +32,51 @@ from thermal.defects import DefectMap, DefectRegion
 __all__ = ["with_wall_losses"]
 
 
-def with_wall_losses(found: DefectMap, ok: np.ndarray, min_pixels: int, halo_px: int) -> DefectMap:
-    """``found`` with the wall-loss regions of ``ok`` (h, w) bool added (module docstring)."""
+def _joins(found: DefectMap, touched: list[int], walls: np.ndarray) -> int:
+    """The label of the one found region ``touched`` whose given depth the component's
+    ``walls`` (m) match within 2 sigma, else 0."""
+    if len(touched) != 1:
+        return 0
+    region = found.regions[touched[0] - 1]
+    if region.depth_m is None or region.depth_sigma_m is None or not np.isfinite(walls).any():
+        return 0
+    close = abs(float(np.nanmedian(walls)) - region.depth_m) <= 2.0 * region.depth_sigma_m
+    return touched[0] if close else 0
+
+
+def with_wall_losses(
+    found: DefectMap,
+    ok: np.ndarray,
+    min_pixels: int,
+    halo_px: int,
+    thickness_m: np.ndarray | None = None,
+) -> DefectMap:
+    """``found`` with the wall-loss regions of ``ok`` (h, w) bool added or joined (module
+    docstring); ``thickness_m`` (h, w) the walls (None: no component joins a region)."""
     labels, n = ndimage.label(ok & ~found.defects)
     if not n:
         return found
-    near = (
-        ndimage.binary_dilation(found.defects, iterations=halo_px)
-        if found.defects.any()
-        else np.zeros(ok.shape, dtype=bool)
-    )
+    halos = [
+        ndimage.binary_dilation(found.labels == k + 1, iterations=halo_px)
+        for k in range(len(found.regions))
+    ]
     out = found.labels.copy()
     regions = list(found.regions)
     for i in range(1, n + 1):
-        region = labels == i
-        if int(region.sum()) < min_pixels or (region & near).any():
-            continue
-        regions.append(_region(region))
-        out[region] = len(regions)
-    if len(regions) == len(found.regions):
+        comp = labels == i
+        touched = [k + 1 for k, halo in enumerate(halos) if (comp & halo).any()]
+        if touched:
+            walls = thickness_m[comp] if thickness_m is not None else np.full(1, np.nan)
+            join = _joins(found, touched, walls)
+            out[comp] = join if join else out[comp]
+        elif int(comp.sum()) >= min_pixels:
+            regions.append(_region(comp))
+            out[comp] = len(regions)
+    if np.array_equal(out, found.labels):
         return found
+    for k, region in enumerate(regions):  # a joined region's size and centroid anew
+        if int((out == k + 1).sum()) != region.pixels:
+            regions[k] = _region(out == k + 1)
     return replace(found, defects=out > 0, labels=out, regions=tuple(regions))
 
 

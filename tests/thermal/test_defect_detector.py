@@ -11,7 +11,8 @@
 - A sound plate under a lamp spot (3-D explicit finite differences written here, as in
   test_adequacy_held_out; relative irradiance 0.8-1, mild, and 0.27-1): no defect region.
 - Wall losses (thermal.defect_walls): an accepted patch apart from the found regions is added,
-  one on a region's flank or below the minimum size is not.
+  one on a region's flank or below the minimum size is not; one touching a region of its own
+  depth (within 2 sigma) joins it.
 """
 
 from __future__ import annotations
@@ -176,3 +177,24 @@ def test_wall_losses_are_added_apart_from_found_regions() -> None:
         more.labels == 2, np.pad(np.ones((10, 10)), ((10, 10), (35, 15))) > 0
     )
     assert with_wall_losses(found, np.zeros(labels.shape, dtype=bool), 5, 6) is found
+
+
+def test_a_wall_loss_touching_a_region_of_its_own_depth_joins_it() -> None:
+    # the rest of a defect its contrast image sized smaller joins it (walls within 2 sigma of
+    # its depth); a flank reading another wall does not
+    from thermal.defect_walls import with_wall_losses
+    from thermal.defects import DefectMap, DefectRegion
+
+    labels = np.zeros((30, 40), dtype=np.int32)
+    labels[10:16, 10:16] = 1
+    region = DefectRegion(36, (12.5, 12.5), 3e-3, 1e-4)
+    found = DefectMap(labels > 0, np.zeros(labels.shape), (region,), labels)
+    ok = np.zeros(labels.shape, dtype=bool)
+    ok[8:18, 8:18] = True  # around the found region
+    for wall, joined in ((3.15e-3, True), (3.3e-3, False)):
+        more = with_wall_losses(found, ok, 5, 6, np.full(labels.shape, wall))
+        if joined:
+            assert len(more.regions) == 1 and more.regions[0].pixels == 100
+            assert more.regions[0].centroid_px == pytest.approx((12.5, 12.5))
+        else:
+            assert more is found
