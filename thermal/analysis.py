@@ -18,7 +18,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import ndimage
 
 from api_schemas.analysis import (
     AnalysisOptionsModel,
@@ -31,6 +30,7 @@ from thermal.adequacy import (
     temporal_noise,
 )
 from thermal.analysis_maps import (
+    MAX_WINDOWS,
     beyond_window,
     blind_thickness_map,
     depths_from_thickness,
@@ -47,7 +47,11 @@ from thermal.analysis_options import (
     resolved_material,
     resolved_window,
 )
+from thermal.analysis_reach import within_reach
+from thermal.analysis_reference import nominal_reference, semi_infinite_reference
 from thermal.analysis_result import AnalysisResult
+from thermal.analysis_sound import fit_material, sound_area, sound_curve
+from thermal.defect_walls import with_wall_losses
 from thermal.defects import (
     DefectMap,
     DefectOptions,
@@ -58,14 +62,14 @@ from thermal.defects import (
 from thermal.errors import AnalysisError
 from thermal.heating import Heating
 from thermal.lateral import lateral_share
-from thermal.material_fit import SlabParameters, fit_slab
-from thermal.nominal_check import check_nominal
 from thermal.ppt import PPTOptions, PPTResult, ppt, ppt_sequence
 from thermal.preprocess import CoolingSequence, PreprocessOptions, cooling_sequence
-from thermal.slab import reference_forward
 from thermal.thermogram import Thermogram
 from thermal.thickness import (
+    OK,
+    UNRESOLVED,
     Forward,
+    Reason,
     ThicknessLimits,
     ThicknessMap,
     build_phase_table,
@@ -116,52 +120,6 @@ def _box_mask(shape: tuple[int, int], box: tuple[int, int, int, int]) -> np.ndar
     mask = np.zeros(shape, dtype=bool)
     mask[y0:y1, x0:x1] = True
     return mask
-
-
-def _sound_curve(seq: CoolingSequence, sound: np.ndarray) -> np.ndarray:
-    """Median rise (n,) over the sound pixels (h, w) bool."""
-    n = seq.frames.shape[0]
-    return np.asarray(np.median(seq.frames.reshape(n, -1)[:, sound.ravel()], axis=1), np.float64)
-
-
-def _fit_material(
-    seq: CoolingSequence,
-    heating: Heating,
-    material: Material,
-    sound: np.ndarray,
-    opts: AnalysisOptionsModel,
-) -> Material:
-    """Slab parameters fitted on the sound area's median curve (thermal.material_fit)."""
-    if material.model != "slab":
-        raise AnalysisError("--fit-material fits the slab model: give --diffusivity-m2s")
-    free: tuple[str, ...] = ("diffusion_time_s", "biot")
-    if heating.kind != "flash":
-        free = (*free, "lag_s")
-    tau0 = (
-        opts.nominal_thickness_m**2 / material.diffusivity_m2s
-        if opts.nominal_thickness_m is not None
-        else 0.5 * float(seq.times_s[-1])
-    )
-    fit = fit_slab(
-        seq.times_s,
-        _sound_curve(seq, sound),
-        replace(heating, start_s=0.0),
-        SlabParameters(tau0, 1e-3, max(material.lag_s, 1e-3)),
-        free=free,
-    )
-    tau = fit.parameters.diffusion_time_s
-    alpha = material.diffusivity_m2s
-    if opts.nominal_thickness_m is not None:
-        alpha = opts.nominal_thickness_m**2 / tau
-    return Material(
-        "slab",
-        alpha,
-        biot=fit.parameters.biot,
-        lag_s=fit.parameters.lag_s if "lag_s" in free else material.lag_s,
-        fitted=True,
-        sound_thickness_m=float(np.sqrt(alpha * tau)),
-        fit_misfit=fit.misfit,
-    )
 
 
 @dataclass(frozen=True)
@@ -245,71 +203,60 @@ def _defects(su: _Setup, alpha: float) -> DefectMap:
     return with_depths(found, plain, opts.reference, alpha, c1)
 
 
-def sound_area(seq: CoolingSequence, signal: np.ndarray, defects: DefectMap) -> np.ndarray:
-    """The sound area (h, w) bool found automatically (when no --reference is given).
-
-    Rule: the pixels with signal, outside every defect region grown by 3 px, whose late rise
-    (mean of the last tenth of the window) lies within 1.5 robust sigma (1.4826 MAD) of the
-    median late rise of those pixels. The late rise separates what the detector may miss
-    (a deep hole, a thinner wall, an unheated edge: each heats or cools the wall behind it
-    to a different plateau) from the typical wall; the median curve over the area is then the
-    sound curve, whatever strip a user would have picked.
-    """
-    grown = ndimage.binary_dilation(defects.defects, iterations=3)
-    candidate = signal & ~grown
-    n = seq.frames.shape[0]
-    late = np.asarray(seq.frames[n - max(1, n // 10) :], dtype=np.float64).mean(axis=0)
-    values = late[candidate]
-    if values.size < 10:
-        raise AnalysisError(
-            "no sound area found (fewer than 10 pixels with signal outside the defects); "
-            "give --reference x0,y0,x1,y1"
-        )
-    med = float(np.median(values))
-    sigma = 1.4826 * float(np.median(np.abs(values - med))) + 1e-12
-    return np.asarray(candidate & (np.abs(late - med) <= 1.5 * sigma))
-
-
 def _model(su: _Setup, defects: DefectMap, shape: tuple[int, int]) -> tuple[Material, Forward]:
-    """The material (given, or fitted on the sound area) and the forward model of every stage."""
-    opts = su.opts
+    """The material (given, or fitted on the sound area) and the forward model of every stage:
+    the plain one, or the sound area's curve as the input (thermal.analysis_reference)."""
+    opts, seq = su.opts, su.seq
     material = resolved_material(opts)
+    plain = material, material.forward(su.heating)
     if not opts.fit_material and opts.nominal_thickness_m is None:
-        return material, material.forward(su.heating)  # no sound area needed
+        return _semi_infinite_or_plain(su, defects, shape, material) or plain
     sound = (
-        _box_mask(shape, opts.reference)
-        if opts.reference
-        else sound_area(su.seq, su.signal, defects)
+        _box_mask(shape, opts.reference) if opts.reference else sound_area(seq, su.signal, defects)
     )
     if opts.fit_material:
-        material = _fit_material(su.seq, su.heating, material, sound, opts)
-    if opts.nominal_thickness_m is None:
+        # with a nominal, the fit took the diffusivity from it
+        material = fit_material(seq, su.heating, material, sound, opts)
         return material, material.forward(su.heating)
-    if opts.fit_material:
-        return material, material.forward(su.heating)  # the fit used the nominal thickness
-    if material.model != "slab":
-        raise AnalysisError(
-            "--nominal-thickness-m without --fit-material makes the sound area's curve the "
-            "model's input; it needs the slab (--diffusivity-m2s)"
-        )
-    curve = _sound_curve(su.seq, sound)
-    check = check_nominal(
-        su.seq.times_s,
-        curve,
+    assert opts.nominal_thickness_m is not None
+    return nominal_reference(
+        seq.times_s,
+        sound_curve(seq, sound),
         su.heating,
+        material,
         opts.nominal_thickness_m,
-        material.diffusivity_m2s,
         opts.max_misfit,
     )
-    if not check.consistent:
-        raise AnalysisError(check.message(opts.nominal_thickness_m, material.diffusivity_m2s))
-    forward = reference_forward(
-        su.seq.times_s,
-        curve,
-        material.diffusivity_m2s,
-        opts.nominal_thickness_m,
+
+
+def _semi_infinite_or_plain(
+    su: _Setup, defects: DefectMap, shape: tuple[int, int], material: Material
+) -> tuple[Material, Forward] | None:
+    """Without a nominal or a fit: the semi-infinite sound reference of a step heated to the
+    end (thermal.analysis_reference), or None (the plain model; also when the view holds no
+    sound area, e.g. a 1-D probe record)."""
+    opts = su.opts
+    if opts.method != "model" or material.model != "slab" or not su.heating.heats_to_the_end:
+        return None
+    if opts.reference is not None:
+        sound = _box_mask(shape, opts.reference)
+    else:
+        try:
+            sound = sound_area(su.seq, su.signal, defects)
+        except AnalysisError:
+            return None
+    curve = sound_curve(su.seq, sound)
+    grid = (opts.grid_min_m, opts.grid_max_m)
+    return semi_infinite_reference(
+        su.seq.times_s, curve, su.heating, material, grid, opts.max_misfit
     )
-    return replace(material, model="slab_relative_to_reference"), forward
+
+
+# Gaussian smoothing (px) of the early-frame amplitude of the time-domain fit: its 5 frames'
+# noise (~1 % at 45 mK on the Plexiglas record) otherwise reads as a wall (the 3 mm hole's
+# centre scattered 2.6-5.2 mm, 1-sigma 0.75 mm; 1 px: 0.29 mm). Lamp and emissivity patterns
+# vary over more than a pixel.
+_AMP_PX = 1.0
 
 
 def _thickness(
@@ -325,7 +272,11 @@ def _thickness(
         tm, c1 = blind_thickness_map(seq, res, forward, alpha, c1, ppt_opts, su.heating, opts)
         grid = np.geomspace(opts.grid_min_m, opts.grid_max_m, _ADEQUACY_GRID)
     elif material.model == "slab_relative_to_reference":
-        tm = time_domain_thickness(seq.frames, seq.times_s, forward, grid, limits=limits)
+        tm = time_domain_thickness(
+            seq.frames, seq.times_s, forward, grid, limits=limits, amplitude_smoothing_px=_AMP_PX
+        )
+        alpha = material.diffusivity_m2s
+        tm = within_reach(tm, seq.frames, seq.times_s, forward, grid, su.noise, alpha, _AMP_PX)
     else:
         table = build_phase_table(forward, grid, seq.times_s, seq.dt_s, ppt_opts)
         tm = model_thickness(res, table, limits=limits)
@@ -366,7 +317,33 @@ def _checked(
     # +6 to +8 %, so it is reported as model_misfit, not as a thickness.
     sound_misfit = bool(material.fitted and (material.fit_misfit or 0.0) > opts.max_misfit)
     merged = merge_flags(tm, adequacy, defects, su.signal, sound_misfit, lateral)
+    if _sound_beyond_reach(su, material):
+        halo = max(1, int(np.ceil(2 * opts.defect_smoothing_px)))  # the time detector's
+        ok, walls = merged.flags == OK, merged.thickness_m
+        more = with_wall_losses(defects, ok, DefectOptions().min_pixels, halo, walls)
+        if more is not defects:
+            defects = depths_from_thickness(more, tm, adequacy.fails)
+            merged = merge_flags(tm, adequacy, defects, su.signal, sound_misfit, lateral)
+        # An "ok" wall left is on a region's flank (or a speck below min_pixels): the heat
+        # that region holds reaches it sideways, so its number is that heat's, not a wall's.
+        flank = merged.flags == OK
+        flags, reasons = merged.flags.copy(), merged.reasons.copy()
+        flags[flank], reasons[flank] = UNRESOLVED, Reason.LATERAL_FLOW
+        merged = merged.with_flags(flags, reasons)
     return merged, adequacy, defects
+
+
+def _sound_beyond_reach(su: _Setup, material: Material) -> bool:
+    """The sound area's curve is the model's input and its wall (semi-infinite, or the typed
+    nominal) lies beyond the record's reach: every resolved wall is a wall loss
+    (thermal.defect_walls)."""
+    if material.model != "slab_relative_to_reference":
+        return False
+    if material.semi_infinite_reference_m is not None:
+        return True
+    nominal = su.opts.nominal_thickness_m
+    reach = np.sqrt(MAX_WINDOWS * material.diffusivity_m2s * float(su.seq.times_s[-1]))
+    return nominal is not None and nominal >= reach
 
 
 def analyse(
