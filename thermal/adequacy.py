@@ -20,6 +20,8 @@ residual ``r = T - A g`` is judged twice:
    with probability at most ``false_accept`` (1e-3), whatever the noise. More noise makes the
    test *stricter* (the data no longer show the model fits), never laxer: noisy pixels the
    model does describe become ``unresolved`` instead of ``ok``.
+3. **Thickness drift** (:mod:`thermal.adequacy_drift`, the same pooled bins): the onset and
+   the approach of the rear wall must read the same wall within ``max_drift``.
 
 Uncertainty: ``sigma_m`` is the thickness 1-sigma from the noise (the time-domain Fisher
 information of ``A dg/dz`` with ``A`` free) combined with the bound a systematic residual of
@@ -38,11 +40,13 @@ import numpy as np
 from scipy import ndimage
 from scipy.stats import norm
 
+from thermal.adequacy_drift import MAX_DRIFT, thickness_drift
 from thermal.errors import AnalysisError
 from thermal.thickness.forward import Forward, forward_curve
 
 __all__ = [
     "FALSE_ACCEPT",
+    "MAX_DRIFT",
     "MIN_SNR",
     "POOL_PX",
     "Adequacy",
@@ -124,6 +128,9 @@ class Adequacy:
         neighbourhood (noise removed; the pooled test's estimate), NaN without thickness
     pooled_fails : ndarray (h, w) bool or None — the pooled test alone refuses the pixel
     sigma_m : ndarray (h, w) or None — thickness 1-sigma, m (noise and systematic residual)
+    drift : ndarray (h, w) or None — onset-minus-approach ln-thickness of the neighbourhood
+        (:mod:`thermal.adequacy_drift`), NaN without thickness or information
+    drift_fails : ndarray (h, w) bool or None — the drift test alone refuses the pixel
     """
 
     misfit: np.ndarray
@@ -133,6 +140,8 @@ class Adequacy:
     pooled_misfit: np.ndarray | None = None
     pooled_fails: np.ndarray | None = None
     sigma_m: np.ndarray | None = None
+    drift: np.ndarray | None = None
+    drift_fails: np.ndarray | None = None
 
 
 def _curves(forward: Forward, grid_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:
@@ -157,6 +166,7 @@ class _Block:
     rel_noise: np.ndarray
     resid_bins: np.ndarray  # (p, K) sum of r per bin, K
     model_bins: np.ndarray  # (p, K) sum of A g per bin, K
+    sens_bins: np.ndarray  # (p, K) sum of A z dg/dz per bin (d/d ln z), K
     model_norm: np.ndarray  # |A g|, K
     sens_norm: np.ndarray  # |A dg/dz| with A free, K / m
 
@@ -212,6 +222,7 @@ def _block_terms(
     onehot[np.arange(bins.size), bins] = 1.0
     sens = np.multiply(a[:, None], dg, out=dg)
     np.copyto(sens, 0.0, where=early)
+    sens_bins = (sens @ onehot) * z[:, None]
     gg = np.einsum("ij,ij->i", m, m)
     along = (np.einsum("ij,ij->i", sens, m) / np.where(gg > 0, gg, 1.0))[:, None] * m
     sens_perp = np.subtract(sens, along, out=sens)
@@ -221,26 +232,34 @@ def _block_terms(
         rel_noise=noise_rms,
         resid_bins=r @ onehot,
         model_bins=m @ onehot,
+        sens_bins=sens_bins,
         model_norm=np.sqrt(gg),
         sens_norm=np.sqrt(np.einsum("ij,ij->i", sens_perp, sens_perp)),
     )
 
 
-def _pooled(
+@dataclass(frozen=True)
+class _Pooled:
+    """Per-bin sums of each pixel's neighbourhood (K, h, w): relative residual ``u``, its
+    noise variance ``v``, relative sensitivity ``s``; ``valid`` where the model has signal."""
+
+    u: np.ndarray
+    v: np.ndarray
+    s: np.ndarray
+    valid: np.ndarray
+
+
+def _pool_bins(
     resid: np.ndarray,
     model: np.ndarray,
+    sens: np.ndarray,
     noise_var: np.ndarray,
     counts: np.ndarray,
     cold_frames: int | None,
     pool_px: int,
-    max_misfit: float,
-    false_accept: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pooled test per pixel: (refused (h, w) bool, systematic relative residual (h, w)).
-
-    ``resid``, ``model`` (K, h, w): per-bin sums (0 where no thickness); ``noise_var`` (h, w)
-    K^2 (0 where no thickness); ``counts`` (K,) frames per bin.
-    """
+) -> _Pooled:
+    """``resid``, ``model``, ``sens`` (K, h, w): per-bin sums (0 where no thickness);
+    ``noise_var`` (h, w) K^2 (0 where no thickness); ``counts`` (K,) frames per bin."""
 
     def pool(a: np.ndarray) -> np.ndarray:
         return np.asarray(ndimage.uniform_filter(a, size=pool_px, mode="constant") * pool_px**2)
@@ -248,15 +267,24 @@ def _pooled(
     k = counts.size
     r_sum = np.stack([pool(resid[i]) for i in range(k)])
     m_sum = np.stack([pool(model[i]) for i in range(k)])
+    s_sum = np.stack([pool(sens[i]) for i in range(k)])
     v_sum = pool(noise_var)
     # Per bin: n_k white samples, and the cold-frame mean subtracted from every frame.
     shared = counts**2 / cold_frames if cold_frames else np.zeros(k)
     var_k = (counts + shared)[:, None, None] * v_sum[None]
-    m_safe = np.where(np.abs(m_sum) > 0, m_sum, 1.0)
-    u = r_sum / m_safe
+    valid = np.abs(m_sum) > 0
+    m_safe = np.where(valid, m_sum, 1.0)
     v = np.maximum(var_k / m_safe**2, _MIN_REL_VAR)
+    return _Pooled(u=r_sum / m_safe, v=v, s=s_sum / m_safe, valid=valid)
+
+
+def _pooled(
+    bins: _Pooled, counts: np.ndarray, max_misfit: float, false_accept: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pooled test per pixel: (refused (h, w) bool, systematic relative residual (h, w))."""
+    u, v = bins.u, bins.v
     # Time-uniform weights (as the per-pixel misfit): a bin counts by its frames.
-    wk = np.where(np.abs(m_sum) > 0, counts[:, None, None], 0.0)
+    wk = np.where(bins.valid, counts[:, None, None], 0.0)
     wk = wk / np.maximum(wk.sum(axis=0), 1.0)
     s2 = (wk * (u * u - v)).sum(axis=0)  # unbiased systematic mean square
     # Its spread when every bin misses by exactly max_misfit (the boundary of "adequate").
@@ -275,6 +303,7 @@ class _PixelTerms:
     above_noise: np.ndarray
     resid: np.ndarray  # (k, p)
     model: np.ndarray  # (k, p)
+    sens: np.ndarray  # (k, p): sum of A z dg/dz per bin
     model_norm: np.ndarray
     sens_norm: np.ndarray
 
@@ -294,7 +323,7 @@ def _pixel_terms(
     misfit, amp = np.full(z.size, np.nan), np.full(z.size, np.nan)
     noise = np.zeros(z.size)
     above_noise = np.zeros(z.size, dtype=bool)
-    resid, model = np.zeros((k, z.size)), np.zeros((k, z.size))
+    resid, model, sens = np.zeros((k, z.size)), np.zeros((k, z.size)), np.zeros((k, z.size))
     model_norm, sens_norm = np.full(z.size, np.nan), np.full(z.size, np.nan)
     for i0 in range(0, z.size, _PIXELS_PER_BLOCK):
         sl = slice(i0, min(i0 + _PIXELS_PER_BLOCK, z.size))
@@ -313,8 +342,9 @@ def _pixel_terms(
         misfit[idx], amp[idx] = b.misfit, b.amplitude
         above_noise[idx] = b.misfit > noise_factor * b.rel_noise
         resid[:, idx], model[:, idx] = b.resid_bins.T, b.model_bins.T
+        sens[:, idx] = b.sens_bins.T
         model_norm[idx], sens_norm[idx] = b.model_norm, b.sens_norm
-    return _PixelTerms(misfit, amp, noise, above_noise, resid, model, model_norm, sens_norm)
+    return _PixelTerms(misfit, amp, noise, above_noise, resid, model, sens, model_norm, sens_norm)
 
 
 def model_adequacy(
@@ -330,6 +360,7 @@ def model_adequacy(
     false_accept: float = FALSE_ACCEPT,
     cold_frames: int | None = None,
     noise_k: np.ndarray | None = None,
+    max_drift: float | None = MAX_DRIFT,
 ) -> Adequacy:
     """Check every pixel with a finite thickness (see the module docstring).
 
@@ -357,6 +388,9 @@ def model_adequacy(
         Cold frames averaged into the subtracted level (their noise is shared by all frames).
     noise_k : ndarray, shape (h, w), optional
         :func:`temporal_noise` of ``frames`` when the caller has it (not computed again).
+    max_drift : float or None
+        Thickness drift (:mod:`thermal.adequacy_drift`) the pooled neighbourhood may show
+        between the onset and the approach of its rear wall; None: not checked.
     """
     n, h, w = frames.shape
     grid = np.asarray(grid_m, dtype=np.float64)
@@ -370,31 +404,37 @@ def model_adequacy(
     z = thickness_m.reshape(-1)
     known = None if noise_k is None else np.asarray(noise_k, dtype=np.float64).reshape(-1)
     t = _pixel_terms(frames.reshape(n, -1), z, grid, curves, bins, noise_factor, known)
-    misfit, amp, noise, above_noise = t.misfit, t.amplitude, t.noise, t.above_noise
-    resid, model, model_norm, sens_norm = t.resid, t.model, t.model_norm, t.sens_norm
-    has_z = np.isfinite(z)
+    has_z = np.isfinite(z).reshape(h, w)
     counts = np.bincount(bins, minlength=k).astype(np.float64)
-    refused, systematic = _pooled(
-        resid.reshape(k, h, w),
-        model.reshape(k, h, w),
-        np.where(has_z, noise**2, 0.0).reshape(h, w),
+    pooled = _pool_bins(
+        t.resid.reshape(k, h, w),
+        t.model.reshape(k, h, w),
+        t.sens.reshape(k, h, w),
+        np.where(has_z.ravel(), t.noise**2, 0.0).reshape(h, w),
         counts,
         cold_frames,
         pool_px,
-        max_misfit,
-        false_accept,
     )
-    refused &= has_z.reshape(h, w)
-    systematic = np.where(has_z.reshape(h, w), systematic, np.nan)
+    refused, systematic = _pooled(pooled, counts, max_misfit, false_accept)
+    refused &= has_z
+    systematic = np.where(has_z, systematic, np.nan)
+    drift, drift_sigma = thickness_drift(pooled.u, pooled.s, pooled.v, counts, pooled.valid)
+    drift = np.where(has_z, drift, np.nan)
+    drifts = np.zeros((h, w), dtype=bool)
+    if max_drift is not None:
+        with np.errstate(invalid="ignore"):
+            drifts = has_z & (np.abs(drift) + norm.isf(false_accept) * drift_sigma > max_drift)
     with np.errstate(divide="ignore", invalid="ignore"):
-        sigma = np.hypot(noise, systematic.ravel() * model_norm) / sens_norm
-    fails = (above_noise & (misfit > max_misfit)).reshape(h, w) | refused
+        sigma = np.hypot(t.noise, systematic.ravel() * t.model_norm) / t.sens_norm
+    fails = (t.above_noise & (t.misfit > max_misfit)).reshape(h, w) | refused | drifts
     return Adequacy(
-        misfit=misfit.reshape(h, w),
-        noise_k=noise.reshape(h, w),
-        amplitude=amp.reshape(h, w),
+        misfit=t.misfit.reshape(h, w),
+        noise_k=t.noise.reshape(h, w),
+        amplitude=t.amplitude.reshape(h, w),
         fails=fails,
         pooled_misfit=systematic,
         pooled_fails=refused,
-        sigma_m=np.where(has_z, sigma, np.nan).reshape(h, w),
+        sigma_m=np.where(has_z.ravel(), sigma, np.nan).reshape(h, w),
+        drift=drift,
+        drift_fails=drifts,
     )

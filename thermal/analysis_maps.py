@@ -156,6 +156,10 @@ def merge_flags(
     misfit = (adequacy.fails | sound_misfit) & (reasons < Reason.NO_CONTRAST)
     flags[misfit] = UNRESOLVED
     reasons[misfit] = Reason.MODEL_MISFIT
+    if adequacy.drift_fails is not None and adequacy.pooled_fails is not None and not sound_misfit:
+        # the curve fits, its two halves read different walls: its own reason
+        drift = misfit & adequacy.drift_fails & ~adequacy.pooled_fails
+        reasons[drift] = Reason.THICKNESS_DRIFT
     if lateral is not None:
         sideways = (np.abs(lateral) > MAX_LATERAL_SHARE) & (reasons < Reason.NO_CONTRAST)
         flags[sideways] = UNRESOLVED

@@ -4,17 +4,15 @@
   host, inverted by Gaver-Stehfest, N = 14; numpy only, nothing from ``thermal``): skin
   0.3-2.0 mm of a resin (k 0.2 W/(m K), rho c 1.8e6 J/(m^3 K)), total 2.8-5.0 mm, host
   k 0.6, rho c 1.333e6 (alpha 4.5e-7, the diffusivity the user gives), 50 ms pulse, 60 s at
-  20 Hz, 50 mK (seed 0). Stated, for skins up to 36 % of the wall: at most 5 % of the pixels
-  "ok" and more than 10 % off the total wall [measured 0 %, every pixel unresolved]. Not
-  claimed: a skin of half the wall or more (1.4 / 2.8, 2.0 / 2.8, 2.0 / 3.9 mm) fits the 1-D
-  model of another diffusivity to 0.5-1.6 % (pooled, noise-free), under the 2 % tolerance, and
-  reads "ok" at 4.8-6.9 mm: no shape test can tell such a wall from a slab of the wrong
-  diffusivity. Measured on the full grid (skins 0.3-2.0 mm, totals 2.8-5.0 mm, 50 mK): 21.5 %
-  of the pixels "ok" and > 10 % off, all on 1.4/2.8 (70 %), 2.0/2.8 (90 %) and 2.0/3.9
-  (98 %). With only the diffusivity given a one-layer wall's normalised curve depends on
-  L^2 / alpha alone, so the residual is the only evidence: the per-bin systematic residual of
-  2.0/2.8 against a 5.21 mm slab is 0.22 % rms, a quarter of what Simulation_Data1's sound
-  area (which must stay "ok") leaves against its 1-D model (0.84 %).
+  20 Hz, 50 mK (seed 0), every skin below its total (skins 0.3, 0.8, 1.4, 2.0 x totals 2.8,
+  3.9, 5.0 mm). Stated: at most 5 % of the pixels "ok" and more than 10 % off the total wall
+  [measured 2.3 %: 1 of 100 px on 2.0/2.8 and 27 on 2.0/3.9, every other wall unresolved;
+  21.5 % before the thickness-drift test, all on 1.4/2.8 (70 %), 2.0/2.8 (90 %) and 2.0/3.9
+  (97 %)]. A skin of half the wall or more fits the 1-D model of another diffusivity to
+  0.5-1.6 % (pooled, noise-free), under the residual tolerance, and reads 4.8-6.9 mm; what
+  gives it away is that the onset and the approach of its rear wall read different walls
+  (thermal.adequacy_drift: 8 % median on 2.0/2.8, 22-25 % on 1.4/2.8 and 2.0/3.9, against
+  -0.2 to 0.3 % for the one-layer walls below).
 - **A 1-D slab at 50 mK** made by the same solver with skin = host: every pixel "ok" or a
   defect call, median within 1 % [measured in the test's message on failure].
 - **A lamp-spot plate** (3-D explicit finite differences written here, numpy only: a uniform
@@ -139,8 +137,8 @@ def test_stehfest_solver_is_the_adiabatic_slab() -> None:
 
 @pytest.mark.slow
 def test_two_layer_walls_are_not_ok_and_wrong(tmp_path: Path) -> None:
-    walls = [(s, t) for s in (0.3e-3, 0.8e-3, 1.4e-3) for t in (2.8e-3, 3.9e-3, 5.0e-3)]
-    walls = [(s, t) for s, t in walls if s <= 0.36 * t]
+    skins, totals = (0.3e-3, 0.8e-3, 1.4e-3, 2.0e-3), (2.8e-3, 3.9e-3, 5.0e-3)
+    walls = [(s, t) for s in skins for t in totals if s < t]  # the only physical constraint
     patch = 10
     path = tmp_path / "two_layer.npz"
     write_thermogram(_record(walls, 0.05, 0, patch), path)
@@ -148,6 +146,8 @@ def test_two_layer_walls_are_not_ok_and_wrong(tmp_path: Path) -> None:
     truth = np.concatenate([np.full((patch, patch), tot) for _, tot in walls], axis=1)
     wrong = (flags == 0) & (np.abs(z / truth - 1) > 0.10)
     assert wrong.mean() <= 0.05, (wrong.mean(), summary["thickness"])
+    # the thick skins, which fit the residual tests, are refused by the drift test
+    assert summary["thickness"]["reasons"].get("thickness_drift", 0) > 1.5 * patch * patch
 
 
 @pytest.mark.slow

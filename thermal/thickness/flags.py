@@ -51,6 +51,7 @@ class Reason:
     NO_SIGNAL = 8  # the rise is not above the pixel's own noise (background, unheated; adequacy)
     LATERAL_FLOW = 9  # >= 5 % of the late rise came sideways (thermal.lateral)
     IMPRECISE = 10  # the thickness 1-sigma exceeds 10 % of it (the record does not resolve it)
+    THICKNESS_DRIFT = 11  # the rear wall's onset and approach read different walls (adequacy)
 
 
 REASONS = {
@@ -65,6 +66,7 @@ REASONS = {
     Reason.NO_SIGNAL: "no_signal",
     Reason.LATERAL_FLOW: "lateral_flow",
     Reason.IMPRECISE: "imprecise",
+    Reason.THICKNESS_DRIFT: "thickness_drift",
 }
 
 
