@@ -361,6 +361,7 @@ def model_adequacy(
     cold_frames: int | None = None,
     noise_k: np.ndarray | None = None,
     max_drift: float | None = MAX_DRIFT,
+    drift_after_s: float = 0.0,
 ) -> Adequacy:
     """Check every pixel with a finite thickness (see the module docstring).
 
@@ -391,6 +392,9 @@ def model_adequacy(
     max_drift : float or None
         Thickness drift (:mod:`thermal.adequacy_drift`) the pooled neighbourhood may show
         between the onset and the approach of its rear wall; None: not checked.
+    drift_after_s : float
+        Time bins starting earlier than this (s since the heating start) are left out of the
+        drift: the caller's pulse-shape horizon (the model's square pulse is not the lamp's).
     """
     n, h, w = frames.shape
     grid = np.asarray(grid_m, dtype=np.float64)
@@ -418,12 +422,14 @@ def model_adequacy(
     refused, systematic = _pooled(pooled, counts, max_misfit, false_accept)
     refused &= has_z
     systematic = np.where(has_z, systematic, np.nan)
-    drift, drift_sigma = thickness_drift(pooled.u, pooled.s, pooled.v, counts, pooled.valid)
+    late = np.asarray(times_s)[np.searchsorted(bins, np.arange(k))] >= drift_after_s
+    valid = pooled.valid & late[:, None, None]
+    drift, drift_sigma = thickness_drift(pooled.u, pooled.s, pooled.v, counts, valid)
     drift = np.where(has_z, drift, np.nan)
     drifts = np.zeros((h, w), dtype=bool)
     if max_drift is not None:
         with np.errstate(invalid="ignore"):
-            drifts = has_z & (np.abs(drift) + norm.isf(false_accept) * drift_sigma > max_drift)
+            drifts = has_z & (np.abs(drift) - norm.isf(false_accept) * drift_sigma > max_drift)
     with np.errstate(divide="ignore", invalid="ignore"):
         sigma = np.hypot(t.noise, systematic.ravel() * t.model_norm) / t.sens_norm
     fails = (t.above_noise & (t.misfit > max_misfit)).reshape(h, w) | refused | drifts

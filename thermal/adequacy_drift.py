@@ -13,7 +13,7 @@ Linearised about the checked wall, per time bin ``k`` of the pooled neighbourhoo
 ``u_k = sum r / sum A g`` (the relative residual, as the pooled test) and
 ``s_k = sum A z dg/dz / sum A g`` (the relative sensitivity ``d ln g / d ln z``). Within each
 half of the sensitivity's swing (onset: ``s`` above the midpoint of its range, approach: the
-rest) ``u = a + b s`` is fitted, time-uniformly (a bin weighs by its frames, as the residual
+rest, at least the last two bins) ``u = a + b s`` is fitted, time-uniformly (a bin weighs by its frames, as the residual
 tests); ``b`` is that half's correction to ``ln z``. The drift is ``D = b_onset - b_approach``
 and its variance follows from the bins' noise variances (the pooled test's). As the pooled
 test, an equivalence test: a pixel is accepted only when ``|D| + z_fa sigma_D`` stays below
@@ -71,7 +71,10 @@ def thickness_drift(
         mid = 0.5 * (
             np.nanmax(s_in, axis=0, initial=-np.inf) + np.nanmin(s_in, axis=0, initial=np.inf)
         )
-        onset = valid & (s > mid[None])
+        # A record that ends early in the approach: its last two bins are the approach (the
+        # log-spaced bins are long there; one bin alone has no slope).
+        second = np.sort(s_in, axis=0)[min(1, s.shape[0] - 1)]  # NaN sorts last
+        onset = valid & (s > np.fmax(mid, second)[None])
     b_on, var_on, lev_on = _half_slope(u, s, v, np.where(onset, w, 0.0))
     b_ap, var_ap, lev_ap = _half_slope(u, s, v, np.where(valid & ~onset, w, 0.0))
     informative = np.isfinite(lev_on) & np.isfinite(lev_ap) & np.isfinite(mid)

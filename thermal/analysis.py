@@ -354,6 +354,7 @@ def _checked(
         max_misfit=opts.max_misfit,
         cold_frames=seq.cold_frames_used,
         noise_k=su.noise if su.cool == 0 else None,  # the same frames: computed once
+        drift_after_s=_FIRST_SLOPE_PULSES * su.heating.pulse_s,  # as the defect slopes
     )
     if adequacy.sigma_m is not None:
         sigma = adequacy.sigma_m if tm.std_m is None else np.fmax(adequacy.sigma_m, tm.std_m)

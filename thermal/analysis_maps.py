@@ -154,16 +154,20 @@ def merge_flags(
     every flag; pixels without signal are unresolved whatever else was found."""
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
     misfit = (adequacy.fails | sound_misfit) & (reasons < Reason.NO_CONTRAST)
-    flags[misfit] = UNRESOLVED
-    reasons[misfit] = Reason.MODEL_MISFIT
+    # the curve fits but its two halves read different walls: its own reason, after lateral
+    # flow (a cause it can have)
+    drift = np.zeros_like(misfit)
     if adequacy.drift_fails is not None and adequacy.pooled_fails is not None and not sound_misfit:
-        # the curve fits, its two halves read different walls: its own reason
         drift = misfit & adequacy.drift_fails & ~adequacy.pooled_fails
-        reasons[drift] = Reason.THICKNESS_DRIFT
+    flags[misfit & ~drift] = UNRESOLVED
+    reasons[misfit & ~drift] = Reason.MODEL_MISFIT
     if lateral is not None:
         sideways = (np.abs(lateral) > MAX_LATERAL_SHARE) & (reasons < Reason.NO_CONTRAST)
         flags[sideways] = UNRESOLVED
         reasons[sideways] = Reason.LATERAL_FLOW
+    drift &= reasons < Reason.NO_CONTRAST
+    flags[drift] = UNRESOLVED
+    reasons[drift] = Reason.THICKNESS_DRIFT
     # after misfit and lateral flow: why the model fails is the more useful reason
     if tm.std_m is not None:
         with np.errstate(invalid="ignore"):

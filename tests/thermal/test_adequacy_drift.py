@@ -4,6 +4,7 @@ seeded Monte-Carlo of its stated 1-sigma."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from thermal.adequacy_drift import thickness_drift
 
@@ -44,10 +45,24 @@ def test_drift_sigma_matches_a_seeded_monte_carlo() -> None:
     assert abs(np.mean(drift)) < 4 * sigma[0, 0] / np.sqrt(trials)
 
 
-def test_a_half_without_information_gives_no_drift() -> None:
-    # a record that ends before the approach: the approach holds one bin, no slope
+def test_a_record_ending_early_in_the_approach_takes_its_last_two_bins() -> None:
+    # one bin below the midpoint of s: the approach is the last two bins; against numpy's
+    # weighted line fits of each half (polyfit weighs residuals by sqrt of the frames)
+    s = np.array([1.0, 0.98, 0.95, 0.9, 0.2])
+    counts = np.array([1.0, 2, 4, 8, 16])
+    u = np.array([0.004, 0.001, -0.002, 0.003, -0.001])
+    valid = np.ones((5, 1, 1), dtype=bool)
+    drift, _ = thickness_drift(_maps(u), _maps(s), _maps(np.full(5, 1e-8)), counts, valid)
+    on, ap = slice(0, 3), slice(3, 5)
+    b_on = np.polyfit(s[on], u[on], 1, w=np.sqrt(counts[on]))[0]
+    b_ap = np.polyfit(s[ap], u[ap], 1, w=np.sqrt(counts[ap]))[0]
+    assert drift[0, 0] == pytest.approx(b_on - b_ap, rel=1e-9)
+
+
+def test_a_record_without_the_rear_wall_gives_no_drift() -> None:
+    # every valid bin still semi-infinite (s = 1): no half has a slope, nothing is judged
     valid = np.zeros((S.size, 1, 1), dtype=bool)
     valid[:5] = True
-    s = _maps(np.r_[np.linspace(1.0, 0.9, 4), 0.2, np.zeros(3)])
+    s = _maps(np.r_[np.ones(5), np.zeros(3)])
     drift, sigma = thickness_drift(_maps(0.01 * S), s, _maps(np.full(S.size, 1e-8)), COUNTS, valid)
     assert np.isnan(drift[0, 0]) and np.isnan(sigma[0, 0])
