@@ -20,8 +20,9 @@ residual ``r = T - A g`` is judged twice:
    with probability at most ``false_accept`` (1e-3), whatever the noise. More noise makes the
    test *stricter* (the data no longer show the model fits), never laxer: noisy pixels the
    model does describe become ``unresolved`` instead of ``ok``.
-3. **Thickness drift** (:mod:`thermal.adequacy_drift`, the same pooled bins): the onset and
-   the approach of the rear wall must read the same wall within ``max_drift``.
+3. **Thickness drift** (:mod:`thermal.adequacy_drift`, the same pooled bins): a pixel whose
+   rear wall's onset and approach are shown to read walls more than ``max_drift`` apart is
+   refused (a detection test: it catches walls that fit the residual tests, not noise).
 
 Uncertainty: ``sigma_m`` is the thickness 1-sigma from the noise (the time-domain Fisher
 information of ``A dg/dz`` with ``A`` free) combined with the bound a systematic residual of
@@ -123,14 +124,15 @@ class Adequacy:
     misfit : ndarray, shape (h, w), float64 — rms relative residual; NaN without thickness
     noise_k : ndarray, shape (h, w), float64 — temporal noise, K (robust)
     amplitude : ndarray, shape (h, w), float64 — least-squares scale of the model curve
-    fails : ndarray, shape (h, w), bool — either test refuses the pixel
+    fails : ndarray, shape (h, w), bool — either residual test refuses the pixel
     pooled_misfit : ndarray (h, w) or None — systematic relative residual of the pixel's
         neighbourhood (noise removed; the pooled test's estimate), NaN without thickness
     pooled_fails : ndarray (h, w) bool or None — the pooled test alone refuses the pixel
     sigma_m : ndarray (h, w) or None — thickness 1-sigma, m (noise and systematic residual)
     drift : ndarray (h, w) or None — onset-minus-approach ln-thickness of the neighbourhood
         (:mod:`thermal.adequacy_drift`), NaN without thickness or information
-    drift_fails : ndarray (h, w) bool or None — the drift test alone refuses the pixel
+    drift_fails : ndarray (h, w) bool or None — the drift test refuses a pixel both residual
+        tests accept (kept out of ``fails``: defect depths use those, as before)
     """
 
     misfit: np.ndarray
@@ -432,7 +434,7 @@ def model_adequacy(
             drifts = has_z & (np.abs(drift) - norm.isf(false_accept) * drift_sigma > max_drift)
     with np.errstate(divide="ignore", invalid="ignore"):
         sigma = np.hypot(t.noise, systematic.ravel() * t.model_norm) / t.sens_norm
-    fails = (t.above_noise & (t.misfit > max_misfit)).reshape(h, w) | refused | drifts
+    fails = (t.above_noise & (t.misfit > max_misfit)).reshape(h, w) | refused
     return Adequacy(
         misfit=t.misfit.reshape(h, w),
         noise_k=t.noise.reshape(h, w),
@@ -442,5 +444,5 @@ def model_adequacy(
         pooled_fails=refused,
         sigma_m=np.where(has_z.ravel(), sigma, np.nan).reshape(h, w),
         drift=drift,
-        drift_fails=drifts,
+        drift_fails=drifts & ~fails,
     )

@@ -3,29 +3,36 @@
 A 1-D slab's curve carries its thickness in two places: the *onset* (where the rear wall first
 pulls the curve off the semi-infinite one) and the *approach* (where it settles on the
 plateau). For a slab of the modelled material both read the same wall. A wall the model does
-not describe reads two walls: a resin skin on a faster host fits a slab of another diffusivity
-to 0.2-2 % of the curve, under the residual tolerance, yet its onset reads 2-13 % thicker than
-its approach (measured on the exact two-layer solution of tests/thermal/test_adequacy_held_out,
-50 mK, 9 x 9 px: 2.2 % for a 2.0 mm skin of a 2.8 mm wall, 11-13 % for 1.4 / 2.8 and
-2.0 / 3.9 mm, -0.1 to 0.2 % for one-layer walls).
+not describe reads two walls: a resin skin of half the wall or more on a faster host fits a
+slab of another diffusivity to 0.2-2 % of the curve, under the residual tolerance (only the
+diffusivity given: a one-layer curve depends on L^2 / alpha alone, so no amplitude or plateau
+level tells the two apart), yet its onset reads a thicker wall than its approach.
 
 Linearised about the checked wall, per time bin ``k`` of the pooled neighbourhood:
 ``u_k = sum r / sum A g`` (the relative residual, as the pooled test) and
-``s_k = sum A z dg/dz / sum A g`` (the relative sensitivity ``d ln g / d ln z``). Within each
-half of the sensitivity's swing (onset: ``s`` above the midpoint of its range, approach: the
-rest, at least the last two bins) ``u = a + b s`` is fitted, time-uniformly (a bin weighs by its frames, as the residual
-tests); ``b`` is that half's correction to ``ln z``. The drift is ``D = b_onset - b_approach``
-and its variance follows from the bins' noise variances (the pooled test's). As the pooled
-test, an equivalence test: a pixel is accepted only when ``|D| + z_fa sigma_D`` stays below
-:data:`MAX_DRIFT` (``z_fa`` the false-accept quantile), so noise makes it stricter, never
-laxer.
+``s_k = sum A z dg/dz / sum A g`` (the relative sensitivity ``d ln g / d ln z``, 1 while the
+wall is semi-infinite, 0 on the plateau of a flash). Within each half of the sensitivity's
+swing (onset: ``s`` above the midpoint of its range; approach: the rest, at least the last two
+bins) ``u = a + b s`` is fitted time-uniformly (a bin weighs by its frames, as the residual
+tests; ``a`` the half's own amplitude); ``b`` is that half's correction to ``ln z``. The drift
+is ``D = b_onset - b_approach``, its variance from the bins' noise variances (the pooled
+test's). Bins within three pulse lengths of the heating start are left out by the caller: the
+model's square pulse is not the lamp's, and no thickness changes that part of the curve.
 
-:data:`MAX_DRIFT` (5 %, the lateral check's share) sits above the drift of the model errors the
-project accepts on walls it reads right: a 24-cell finite-difference plate (its front face a
-cell centre, +1.5 % wall) drifts 1.4-2.2 %, Simulation_Data1's FE laminate (1.300 mm) 3.2 %
-(p90) away from its defect. It does not claim walls whose drift is smaller: a 2.0 mm resin
-skin on a 0.8 mm host drifts 2.2 % and reads 5.2 mm "ok" (tests/thermal/
-test_adequacy_held_out.py states it).
+Refused: ``|D| - z_fa sigma_D > MAX_DRIFT`` (``z_fa`` the adequacy's false-accept quantile):
+the data show a drift beyond the tolerance. This is a detection test and, unlike the pooled
+residual test (which stays the noise-proof one), it weakens with noise: an equivalence form
+refused the one-layer 0.8 mm walls at 10 Hz and single 50 mK pixels (too few onset frames to
+bound the drift).
+
+:data:`MAX_DRIFT` (5 %, the lateral check's share) sits above the drift of the model errors
+the project accepts on walls it reads right: a 24-cell finite-difference plate (its front face
+a cell centre, +1.5 % wall) drifts 1.2-1.8 % (p5-p95), one-layer walls of the exact solution
+-2.3 to 0.6 %, Simulation_Data1's FE laminate (1.300 mm) has 15 % of its pixels above it
+(most near its defect; its "ok" share 88 -> 84.5 %, median 1.2992 mm). Measured on the
+two-layer walls of tests/thermal/test_adequacy_held_out.py (50 mK, 9 x 9 px): 8 % median
+drift for a 2.0 mm skin of a 2.8 mm wall (40 % of it stays "ok" at 5.2 mm: its drift is not
+shown above 5 %), 22-44 % for 1.4 / 2.8 and 2.0 / 3.9 mm (refused).
 """
 
 from __future__ import annotations

@@ -24,6 +24,7 @@ from api_schemas.analysis import (
     AnalysisOptionsModel,
 )
 from thermal.adequacy import (
+    MAX_DRIFT,
     MIN_SNR,
     Adequacy,
     model_adequacy,
@@ -355,6 +356,9 @@ def _checked(
         cold_frames=seq.cold_frames_used,
         noise_k=su.noise if su.cool == 0 else None,  # the same frames: computed once
         drift_after_s=_FIRST_SLOPE_PULSES * su.heating.pulse_s,  # as the defect slopes
+        # the drift reads the wall from the curve's shape (amplitude free), which the fit
+        # relative to the reference does not (its amplitude is set on the early frames)
+        max_drift=None if material.model == "slab_relative_to_reference" else MAX_DRIFT,
     )
     if adequacy.sigma_m is not None:
         sigma = adequacy.sigma_m if tm.std_m is None else np.fmax(adequacy.sigma_m, tm.std_m)

@@ -148,26 +148,23 @@ def merge_flags(
     sound_misfit: bool,
     lateral: np.ndarray | None = None,
 ) -> ThicknessMap:
-    """Misfitting pixels, lateral flow, then walls whose 1-sigma exceeds MAX_REL_SIGMA of
-    them become unresolved (every pixel when the fitted model misses the
-    sound area's own curve: no wall it gives can be trusted); detected defects override
+    """Misfitting pixels, lateral flow, a drifting thickness (thermal.adequacy_drift), then
+    walls whose 1-sigma exceeds MAX_REL_SIGMA of them become unresolved (every pixel when the
+    fitted model misses the sound area's own curve: no wall it gives can be trusted); detected
+    defects override
     every flag; pixels without signal are unresolved whatever else was found."""
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
     misfit = (adequacy.fails | sound_misfit) & (reasons < Reason.NO_CONTRAST)
-    # the curve fits but its two halves read different walls: its own reason, after lateral
-    # flow (a cause it can have)
-    drift = np.zeros_like(misfit)
-    if adequacy.drift_fails is not None and adequacy.pooled_fails is not None and not sound_misfit:
-        drift = misfit & adequacy.drift_fails & ~adequacy.pooled_fails
-    flags[misfit & ~drift] = UNRESOLVED
-    reasons[misfit & ~drift] = Reason.MODEL_MISFIT
+    flags[misfit] = UNRESOLVED
+    reasons[misfit] = Reason.MODEL_MISFIT
     if lateral is not None:
         sideways = (np.abs(lateral) > MAX_LATERAL_SHARE) & (reasons < Reason.NO_CONTRAST)
         flags[sideways] = UNRESOLVED
         reasons[sideways] = Reason.LATERAL_FLOW
-    drift &= reasons < Reason.NO_CONTRAST
-    flags[drift] = UNRESOLVED
-    reasons[drift] = Reason.THICKNESS_DRIFT
+    if adequacy.drift_fails is not None:  # the curve fits, its halves read different walls
+        drift = adequacy.drift_fails & (reasons < Reason.NO_CONTRAST)
+        flags[drift] = UNRESOLVED
+        reasons[drift] = Reason.THICKNESS_DRIFT
     # after misfit and lateral flow: why the model fails is the more useful reason
     if tm.std_m is not None:
         with np.errstate(invalid="ignore"):

@@ -6,13 +6,14 @@
   k 0.6, rho c 1.333e6 (alpha 4.5e-7, the diffusivity the user gives), 50 ms pulse, 60 s at
   20 Hz, 50 mK (seed 0), every skin below its total (skins 0.3, 0.8, 1.4, 2.0 x totals 2.8,
   3.9, 5.0 mm). Stated: at most 5 % of the pixels "ok" and more than 10 % off the total wall
-  [measured 2.3 %: 1 of 100 px on 2.0/2.8 and 27 on 2.0/3.9, every other wall unresolved;
-  21.5 % before the thickness-drift test, all on 1.4/2.8 (70 %), 2.0/2.8 (90 %) and 2.0/3.9
-  (97 %)]. A skin of half the wall or more fits the 1-D model of another diffusivity to
-  0.5-1.6 % (pooled, noise-free), under the residual tolerance, and reads 4.8-6.9 mm; what
-  gives it away is that the onset and the approach of its rear wall read different walls
-  (thermal.adequacy_drift: 8 % median on 2.0/2.8, 22-25 % on 1.4/2.8 and 2.0/3.9, against
-  -0.2 to 0.3 % for the one-layer walls below).
+  [measured 3.4 % (seeds 1, 2: 3.5, 3.3 %), all on 2.0/2.8 (41 of its 100 px, "ok" at
+  5.2 mm), every other wall unresolved; 21.5 % before the thickness-drift test, all on 1.4/2.8
+  (70 %), 2.0/2.8 (90 %) and 2.0/3.9 (97 %)]. A skin of half the wall or more fits the 1-D
+  model of another diffusivity to 0.5-1.6 % (pooled, noise-free), under the residual
+  tolerance, and reads 4.8-6.9 mm; what gives it away is that the onset and the approach of
+  its rear wall read different walls (thermal.adequacy_drift: 8 % median on 2.0/2.8, 22-44 %
+  on 1.4/2.8 and 2.0/3.9, against -2.3 to 0.6 % for the one-layer walls below). Not claimed:
+  a thicker skin still (2.0/2.8 is 71 % skin; its drift is not shown above 5 % on 41 %).
 - **A 1-D slab at 50 mK** made by the same solver with skin = host: every pixel "ok" or a
   defect call, median within 1 % [measured in the test's message on failure].
 - **A lamp-spot plate** (3-D explicit finite differences written here, numpy only: a uniform
