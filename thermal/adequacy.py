@@ -41,7 +41,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.stats import norm
 
-from thermal.adequacy_drift import MAX_DRIFT, thickness_drift
+from thermal.adequacy_drift import MAX_DRIFT, drift_refused
 from thermal.errors import AnalysisError
 from thermal.thickness.forward import Forward, forward_curve
 
@@ -252,25 +252,20 @@ class _Pooled:
 
 
 def _pool_bins(
-    resid: np.ndarray,
-    model: np.ndarray,
-    sens: np.ndarray,
-    noise_var: np.ndarray,
-    counts: np.ndarray,
-    cold_frames: int | None,
-    pool_px: int,
+    t: _PixelTerms, has_z: np.ndarray, counts: np.ndarray, cold_frames: int | None, pool_px: int
 ) -> _Pooled:
-    """``resid``, ``model``, ``sens`` (K, h, w): per-bin sums (0 where no thickness);
-    ``noise_var`` (h, w) K^2 (0 where no thickness); ``counts`` (K,) frames per bin."""
+    """The per-bin sums of ``t`` (0 where no thickness) pooled over each neighbourhood;
+    ``has_z`` (h, w) the pixels with a thickness, ``counts`` (K,) frames per bin."""
+    k, (h, w) = counts.size, has_z.shape
 
     def pool(a: np.ndarray) -> np.ndarray:
         return np.asarray(ndimage.uniform_filter(a, size=pool_px, mode="constant") * pool_px**2)
 
-    k = counts.size
-    r_sum = np.stack([pool(resid[i]) for i in range(k)])
-    m_sum = np.stack([pool(model[i]) for i in range(k)])
-    s_sum = np.stack([pool(sens[i]) for i in range(k)])
-    v_sum = pool(noise_var)
+    r_sum, m_sum, s_sum = (
+        np.stack([pool(a[i]) for i in range(k)])
+        for a in (t.resid.reshape(k, h, w), t.model.reshape(k, h, w), t.sens.reshape(k, h, w))
+    )
+    v_sum = pool(np.where(has_z, t.noise.reshape(h, w) ** 2, 0.0))
     # Per bin: n_k white samples, and the cold-frame mean subtracted from every frame.
     shared = counts**2 / cold_frames if cold_frames else np.zeros(k)
     var_k = (counts + shared)[:, None, None] * v_sum[None]
@@ -412,26 +407,21 @@ def model_adequacy(
     t = _pixel_terms(frames.reshape(n, -1), z, grid, curves, bins, noise_factor, known)
     has_z = np.isfinite(z).reshape(h, w)
     counts = np.bincount(bins, minlength=k).astype(np.float64)
-    pooled = _pool_bins(
-        t.resid.reshape(k, h, w),
-        t.model.reshape(k, h, w),
-        t.sens.reshape(k, h, w),
-        np.where(has_z.ravel(), t.noise**2, 0.0).reshape(h, w),
-        counts,
-        cold_frames,
-        pool_px,
-    )
+    pooled = _pool_bins(t, has_z, counts, cold_frames, pool_px)
     refused, systematic = _pooled(pooled, counts, max_misfit, false_accept)
     refused &= has_z
     systematic = np.where(has_z, systematic, np.nan)
     late = np.asarray(times_s)[np.searchsorted(bins, np.arange(k))] >= drift_after_s
-    valid = pooled.valid & late[:, None, None]
-    drift, drift_sigma = thickness_drift(pooled.u, pooled.s, pooled.v, counts, valid)
-    drift = np.where(has_z, drift, np.nan)
-    drifts = np.zeros((h, w), dtype=bool)
-    if max_drift is not None:
-        with np.errstate(invalid="ignore"):
-            drifts = has_z & (np.abs(drift) - norm.isf(false_accept) * drift_sigma > max_drift)
+    drift, drifts = drift_refused(
+        pooled.u,
+        pooled.s,
+        pooled.v,
+        counts,
+        pooled.valid & late[:, None, None],
+        max_drift,
+        float(norm.isf(false_accept)),
+    )
+    drift, drifts = np.where(has_z, drift, np.nan), drifts & has_z
     with np.errstate(divide="ignore", invalid="ignore"):
         sigma = np.hypot(t.noise, systematic.ravel() * t.model_norm) / t.sens_norm
     fails = (t.above_noise & (t.misfit > max_misfit)).reshape(h, w) | refused

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MAX_DRIFT", "thickness_drift"]
+__all__ = ["MAX_DRIFT", "drift_refused", "thickness_drift"]
 
 MAX_DRIFT = 0.05
 # Least leverage (sum of w (s - mean s)^2, w the bins' frame shares) of a half: below, the half
@@ -88,3 +88,21 @@ def thickness_drift(
     drift = np.where(informative, b_on - b_ap, np.nan)
     sigma = np.where(informative, np.sqrt(var_on + var_ap), np.nan)
     return drift, sigma
+
+
+def drift_refused(
+    u: np.ndarray,
+    s: np.ndarray,
+    v: np.ndarray,
+    counts: np.ndarray,
+    valid: np.ndarray,
+    max_drift: float | None,
+    z_fa: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`thickness_drift` and where it is shown above ``max_drift`` at ``z_fa`` sigma
+    ((h, w) bool; nothing when ``max_drift`` is None or a half holds no information)."""
+    drift, sigma = thickness_drift(u, s, v, counts, valid)
+    if max_drift is None:
+        return drift, np.zeros(drift.shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        return drift, np.asarray(np.abs(drift) - z_fa * sigma > max_drift)
