@@ -248,7 +248,7 @@ def test_lateral_share_of_a_gaussian_field() -> None:
 def test_lamp_spot_plate_is_not_ok_and_wrong(tmp_path: Path) -> None:
     # 3 mm plate, off-centre spot 0.27-1, 50 mK: the per-pixel rule gave 100 % "ok" at
     # 1.33-3.79 mm. Now at most 5 % "ok" and > 10 % off [0 %], lateral_flow among the
-    # reasons [225 of 1024 px; the pooled adequacy test takes 692 more]
+    # reasons [225 of 1024 px; the pooled adequacy test takes 692 more, the thickness drift 93]
     th, _ = lamp_spot_plate(0.05, 0)
     path = tmp_path / "spot.npz"
     write_thermogram(th, path)
