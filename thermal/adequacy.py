@@ -20,6 +20,9 @@ residual ``r = T - A g`` is judged twice:
    with probability at most ``false_accept`` (1e-3), whatever the noise. More noise makes the
    test *stricter* (the data no longer show the model fits), never laxer: noisy pixels the
    model does describe become ``unresolved`` instead of ``ok``.
+3. **Thickness drift** (:mod:`thermal.adequacy_drift`, the same pooled bins): a pixel whose
+   rear wall's onset and approach are shown to read walls more than ``max_drift`` apart is
+   refused (a detection test: it catches walls that fit the residual tests, not noise).
 
 Uncertainty: ``sigma_m`` is the thickness 1-sigma from the noise (the time-domain Fisher
 information of ``A dg/dz`` with ``A`` free) combined with the bound a systematic residual of
@@ -38,11 +41,13 @@ import numpy as np
 from scipy import ndimage
 from scipy.stats import norm
 
+from thermal.adequacy_drift import MAX_DRIFT, drift_refused
 from thermal.errors import AnalysisError
 from thermal.thickness.forward import Forward, forward_curve
 
 __all__ = [
     "FALSE_ACCEPT",
+    "MAX_DRIFT",
     "MIN_SNR",
     "POOL_PX",
     "Adequacy",
@@ -119,11 +124,15 @@ class Adequacy:
     misfit : ndarray, shape (h, w), float64 — rms relative residual; NaN without thickness
     noise_k : ndarray, shape (h, w), float64 — temporal noise, K (robust)
     amplitude : ndarray, shape (h, w), float64 — least-squares scale of the model curve
-    fails : ndarray, shape (h, w), bool — either test refuses the pixel
+    fails : ndarray, shape (h, w), bool — either residual test refuses the pixel
     pooled_misfit : ndarray (h, w) or None — systematic relative residual of the pixel's
         neighbourhood (noise removed; the pooled test's estimate), NaN without thickness
     pooled_fails : ndarray (h, w) bool or None — the pooled test alone refuses the pixel
     sigma_m : ndarray (h, w) or None — thickness 1-sigma, m (noise and systematic residual)
+    drift : ndarray (h, w) or None — onset-minus-approach ln-thickness of the neighbourhood
+        (:mod:`thermal.adequacy_drift`), NaN without thickness or information
+    drift_fails : ndarray (h, w) bool or None — the drift test refuses a pixel both residual
+        tests accept (kept out of ``fails``: defect depths use those, as before)
     """
 
     misfit: np.ndarray
@@ -133,6 +142,8 @@ class Adequacy:
     pooled_misfit: np.ndarray | None = None
     pooled_fails: np.ndarray | None = None
     sigma_m: np.ndarray | None = None
+    drift: np.ndarray | None = None
+    drift_fails: np.ndarray | None = None
 
 
 def _curves(forward: Forward, grid_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:
@@ -157,6 +168,7 @@ class _Block:
     rel_noise: np.ndarray
     resid_bins: np.ndarray  # (p, K) sum of r per bin, K
     model_bins: np.ndarray  # (p, K) sum of A g per bin, K
+    sens_bins: np.ndarray  # (p, K) sum of A z dg/dz per bin (d/d ln z), K
     model_norm: np.ndarray  # |A g|, K
     sens_norm: np.ndarray  # |A dg/dz| with A free, K / m
 
@@ -212,6 +224,7 @@ def _block_terms(
     onehot[np.arange(bins.size), bins] = 1.0
     sens = np.multiply(a[:, None], dg, out=dg)
     np.copyto(sens, 0.0, where=early)
+    sens_bins = (sens @ onehot) * z[:, None]
     gg = np.einsum("ij,ij->i", m, m)
     along = (np.einsum("ij,ij->i", sens, m) / np.where(gg > 0, gg, 1.0))[:, None] * m
     sens_perp = np.subtract(sens, along, out=sens)
@@ -221,42 +234,54 @@ def _block_terms(
         rel_noise=noise_rms,
         resid_bins=r @ onehot,
         model_bins=m @ onehot,
+        sens_bins=sens_bins,
         model_norm=np.sqrt(gg),
         sens_norm=np.sqrt(np.einsum("ij,ij->i", sens_perp, sens_perp)),
     )
 
 
-def _pooled(
-    resid: np.ndarray,
-    model: np.ndarray,
-    noise_var: np.ndarray,
-    counts: np.ndarray,
-    cold_frames: int | None,
-    pool_px: int,
-    max_misfit: float,
-    false_accept: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pooled test per pixel: (refused (h, w) bool, systematic relative residual (h, w)).
+@dataclass(frozen=True)
+class _Pooled:
+    """Per-bin sums of each pixel's neighbourhood (K, h, w): relative residual ``u``, its
+    noise variance ``v``, relative sensitivity ``s``; ``valid`` where the model has signal."""
 
-    ``resid``, ``model`` (K, h, w): per-bin sums (0 where no thickness); ``noise_var`` (h, w)
-    K^2 (0 where no thickness); ``counts`` (K,) frames per bin.
-    """
+    u: np.ndarray
+    v: np.ndarray
+    s: np.ndarray
+    valid: np.ndarray
+
+
+def _pool_bins(
+    t: _PixelTerms, has_z: np.ndarray, counts: np.ndarray, cold_frames: int | None, pool_px: int
+) -> _Pooled:
+    """The per-bin sums of ``t`` (0 where no thickness) pooled over each neighbourhood;
+    ``has_z`` (h, w) the pixels with a thickness, ``counts`` (K,) frames per bin."""
+    k, (h, w) = counts.size, has_z.shape
 
     def pool(a: np.ndarray) -> np.ndarray:
         return np.asarray(ndimage.uniform_filter(a, size=pool_px, mode="constant") * pool_px**2)
 
-    k = counts.size
-    r_sum = np.stack([pool(resid[i]) for i in range(k)])
-    m_sum = np.stack([pool(model[i]) for i in range(k)])
-    v_sum = pool(noise_var)
+    r_sum, m_sum, s_sum = (
+        np.stack([pool(a[i]) for i in range(k)])
+        for a in (t.resid.reshape(k, h, w), t.model.reshape(k, h, w), t.sens.reshape(k, h, w))
+    )
+    v_sum = pool(np.where(has_z, t.noise.reshape(h, w) ** 2, 0.0))
     # Per bin: n_k white samples, and the cold-frame mean subtracted from every frame.
     shared = counts**2 / cold_frames if cold_frames else np.zeros(k)
     var_k = (counts + shared)[:, None, None] * v_sum[None]
-    m_safe = np.where(np.abs(m_sum) > 0, m_sum, 1.0)
-    u = r_sum / m_safe
+    valid = np.abs(m_sum) > 0
+    m_safe = np.where(valid, m_sum, 1.0)
     v = np.maximum(var_k / m_safe**2, _MIN_REL_VAR)
+    return _Pooled(u=r_sum / m_safe, v=v, s=s_sum / m_safe, valid=valid)
+
+
+def _pooled(
+    bins: _Pooled, counts: np.ndarray, max_misfit: float, false_accept: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pooled test per pixel: (refused (h, w) bool, systematic relative residual (h, w))."""
+    u, v = bins.u, bins.v
     # Time-uniform weights (as the per-pixel misfit): a bin counts by its frames.
-    wk = np.where(np.abs(m_sum) > 0, counts[:, None, None], 0.0)
+    wk = np.where(bins.valid, counts[:, None, None], 0.0)
     wk = wk / np.maximum(wk.sum(axis=0), 1.0)
     s2 = (wk * (u * u - v)).sum(axis=0)  # unbiased systematic mean square
     # Its spread when every bin misses by exactly max_misfit (the boundary of "adequate").
@@ -275,6 +300,7 @@ class _PixelTerms:
     above_noise: np.ndarray
     resid: np.ndarray  # (k, p)
     model: np.ndarray  # (k, p)
+    sens: np.ndarray  # (k, p): sum of A z dg/dz per bin
     model_norm: np.ndarray
     sens_norm: np.ndarray
 
@@ -294,7 +320,7 @@ def _pixel_terms(
     misfit, amp = np.full(z.size, np.nan), np.full(z.size, np.nan)
     noise = np.zeros(z.size)
     above_noise = np.zeros(z.size, dtype=bool)
-    resid, model = np.zeros((k, z.size)), np.zeros((k, z.size))
+    resid, model, sens = np.zeros((k, z.size)), np.zeros((k, z.size)), np.zeros((k, z.size))
     model_norm, sens_norm = np.full(z.size, np.nan), np.full(z.size, np.nan)
     for i0 in range(0, z.size, _PIXELS_PER_BLOCK):
         sl = slice(i0, min(i0 + _PIXELS_PER_BLOCK, z.size))
@@ -313,8 +339,9 @@ def _pixel_terms(
         misfit[idx], amp[idx] = b.misfit, b.amplitude
         above_noise[idx] = b.misfit > noise_factor * b.rel_noise
         resid[:, idx], model[:, idx] = b.resid_bins.T, b.model_bins.T
+        sens[:, idx] = b.sens_bins.T
         model_norm[idx], sens_norm[idx] = b.model_norm, b.sens_norm
-    return _PixelTerms(misfit, amp, noise, above_noise, resid, model, model_norm, sens_norm)
+    return _PixelTerms(misfit, amp, noise, above_noise, resid, model, sens, model_norm, sens_norm)
 
 
 def model_adequacy(
@@ -330,6 +357,8 @@ def model_adequacy(
     false_accept: float = FALSE_ACCEPT,
     cold_frames: int | None = None,
     noise_k: np.ndarray | None = None,
+    max_drift: float | None = MAX_DRIFT,
+    drift_after_s: float = 0.0,
 ) -> Adequacy:
     """Check every pixel with a finite thickness (see the module docstring).
 
@@ -357,6 +386,12 @@ def model_adequacy(
         Cold frames averaged into the subtracted level (their noise is shared by all frames).
     noise_k : ndarray, shape (h, w), optional
         :func:`temporal_noise` of ``frames`` when the caller has it (not computed again).
+    max_drift : float or None
+        Thickness drift (:mod:`thermal.adequacy_drift`) the pooled neighbourhood may show
+        between the onset and the approach of its rear wall; None: not checked.
+    drift_after_s : float
+        Time bins starting earlier than this (s since the heating start) are left out of the
+        drift: the caller's pulse-shape horizon (the model's square pulse is not the lamp's).
     """
     n, h, w = frames.shape
     grid = np.asarray(grid_m, dtype=np.float64)
@@ -370,31 +405,34 @@ def model_adequacy(
     z = thickness_m.reshape(-1)
     known = None if noise_k is None else np.asarray(noise_k, dtype=np.float64).reshape(-1)
     t = _pixel_terms(frames.reshape(n, -1), z, grid, curves, bins, noise_factor, known)
-    misfit, amp, noise, above_noise = t.misfit, t.amplitude, t.noise, t.above_noise
-    resid, model, model_norm, sens_norm = t.resid, t.model, t.model_norm, t.sens_norm
-    has_z = np.isfinite(z)
+    has_z = np.isfinite(z).reshape(h, w)
     counts = np.bincount(bins, minlength=k).astype(np.float64)
-    refused, systematic = _pooled(
-        resid.reshape(k, h, w),
-        model.reshape(k, h, w),
-        np.where(has_z, noise**2, 0.0).reshape(h, w),
+    pooled = _pool_bins(t, has_z, counts, cold_frames, pool_px)
+    refused, systematic = _pooled(pooled, counts, max_misfit, false_accept)
+    refused &= has_z
+    systematic = np.where(has_z, systematic, np.nan)
+    late = np.asarray(times_s)[np.searchsorted(bins, np.arange(k))] >= drift_after_s
+    drift, drifts = drift_refused(
+        pooled.u,
+        pooled.s,
+        pooled.v,
         counts,
-        cold_frames,
-        pool_px,
-        max_misfit,
-        false_accept,
+        pooled.valid & late[:, None, None],
+        max_drift,
+        float(norm.isf(false_accept)),
     )
-    refused &= has_z.reshape(h, w)
-    systematic = np.where(has_z.reshape(h, w), systematic, np.nan)
+    drift, drifts = np.where(has_z, drift, np.nan), drifts & has_z
     with np.errstate(divide="ignore", invalid="ignore"):
-        sigma = np.hypot(noise, systematic.ravel() * model_norm) / sens_norm
-    fails = (above_noise & (misfit > max_misfit)).reshape(h, w) | refused
+        sigma = np.hypot(t.noise, systematic.ravel() * t.model_norm) / t.sens_norm
+    fails = (t.above_noise & (t.misfit > max_misfit)).reshape(h, w) | refused
     return Adequacy(
-        misfit=misfit.reshape(h, w),
-        noise_k=noise.reshape(h, w),
-        amplitude=amp.reshape(h, w),
+        misfit=t.misfit.reshape(h, w),
+        noise_k=t.noise.reshape(h, w),
+        amplitude=t.amplitude.reshape(h, w),
         fails=fails,
         pooled_misfit=systematic,
         pooled_fails=refused,
-        sigma_m=np.where(has_z, sigma, np.nan).reshape(h, w),
+        sigma_m=np.where(has_z.ravel(), sigma, np.nan).reshape(h, w),
+        drift=drift,
+        drift_fails=drifts & ~fails,
     )

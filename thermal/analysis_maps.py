@@ -148,9 +148,10 @@ def merge_flags(
     sound_misfit: bool,
     lateral: np.ndarray | None = None,
 ) -> ThicknessMap:
-    """Misfitting pixels, lateral flow, then walls whose 1-sigma exceeds MAX_REL_SIGMA of
-    them become unresolved (every pixel when the fitted model misses the
-    sound area's own curve: no wall it gives can be trusted); detected defects override
+    """Misfitting pixels, lateral flow, a drifting thickness (thermal.adequacy_drift), then
+    walls whose 1-sigma exceeds MAX_REL_SIGMA of them become unresolved (every pixel when the
+    fitted model misses the sound area's own curve: no wall it gives can be trusted); detected
+    defects override
     every flag; pixels without signal are unresolved whatever else was found."""
     flags, reasons = tm.flags.copy(), tm.reasons.copy()
     misfit = (adequacy.fails | sound_misfit) & (reasons < Reason.NO_CONTRAST)
@@ -160,6 +161,10 @@ def merge_flags(
         sideways = (np.abs(lateral) > MAX_LATERAL_SHARE) & (reasons < Reason.NO_CONTRAST)
         flags[sideways] = UNRESOLVED
         reasons[sideways] = Reason.LATERAL_FLOW
+    if adequacy.drift_fails is not None:  # the curve fits, its halves read different walls
+        drift = adequacy.drift_fails & (reasons < Reason.NO_CONTRAST)
+        flags[drift] = UNRESOLVED
+        reasons[drift] = Reason.THICKNESS_DRIFT
     # after misfit and lateral flow: why the model fails is the more useful reason
     if tm.std_m is not None:
         with np.errstate(invalid="ignore"):
