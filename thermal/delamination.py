@@ -114,7 +114,7 @@ def _windows(t: np.ndarray, count: int, ratio: float) -> list[tuple[int, int]]:
     """(first, last) frame of each window [t_i, ratio t_i], log-spaced t_i, >= 3 frames."""
     last_start = t[-1] / ratio
     starts = np.geomspace(t[0], max(last_start, t[0]), count)
-    out = []
+    out: list[tuple[int, int]] = []
     for s in starts:
         a = int(np.searchsorted(t, s * (1 - 1e-9)))
         b = int(np.searchsorted(t, ratio * s * (1 + 1e-9), side="right")) - 1

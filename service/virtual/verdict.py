@@ -14,7 +14,8 @@ physics here. Per scope (the whole part, or one labelled region):
 - defect limits take each group of called faces, linked when their centres are within
   ``defect_link_m`` of each other (single linkage: the mapped faces of one delamination leave
   gaps where no view resolved the wall): its area, and its wall loss, the median over the
-  group of nominal minus measured wall (a delamination reads as a wall of its depth);
+  group of nominal minus the defect's depth (the detection's where it gives one, else the
+  measured wall: a delamination read as a wall of its depth);
 - coverage is the seen share of the scope's area, the unresolved share the seen area without a
   resolved wall over the seen area.
 
@@ -79,6 +80,7 @@ class InspectionMap:
     wall_m: np.ndarray
     seen: np.ndarray
     defect: np.ndarray
+    defect_depth_m: np.ndarray | None = None
 
 
 def tail_value(values: np.ndarray, weights: np.ndarray, share: float, high: bool) -> float:
@@ -258,8 +260,11 @@ def _defects(m: InspectionMap, scope: str, mask: np.ndarray, lim: LimitsModel,
     groups = defect_groups(m, mask, link_m)
 
     def loss(g: np.ndarray) -> float:
-        ok = np.isfinite(m.wall_m[g])
-        return float(np.median(m.nominal_m[g][ok] - m.wall_m[g][ok])) if ok.any() else 0.0
+        depth = m.wall_m[g]
+        if m.defect_depth_m is not None and np.isfinite(m.defect_depth_m[g]).any():
+            depth = m.defect_depth_m[g]
+        ok = np.isfinite(depth)
+        return float(np.median(m.nominal_m[g][ok] - depth[ok])) if ok.any() else 0.0
 
     outcomes, failed = [], []
     figures: list[tuple[str, float | None, Callable[[np.ndarray], float]]] = [
@@ -326,11 +331,16 @@ def evaluate(m: InspectionMap, criteria: AcceptanceCriteriaModel) -> VerdictMode
 
 
 def inspection_map(
-    part: Part, wall_m: np.ndarray, face_view: np.ndarray, defect: np.ndarray
+    part: Part,
+    wall_m: np.ndarray,
+    face_view: np.ndarray,
+    defect: np.ndarray,
+    defect_depth_m: np.ndarray | None = None,
 ) -> InspectionMap:
     """The map of an inspection of ``part``: ``wall_m`` (F,) m mapped wall (NaN unresolved),
     ``face_view`` (F,) int the view each face was taken from (-1 unseen), ``defect`` (F,) bool
-    the called defects (``service.virtual.twin.inspect.VirtualInspection``'s fields)."""
+    the called defects and ``defect_depth_m`` (F,) m their depth
+    (``service.virtual.twin.inspect.VirtualInspection``'s fields)."""
     mesh = part.mesh
     return InspectionMap(
         face_areas_m2=np.asarray(mesh.area_faces, dtype=np.float64),
@@ -341,4 +351,5 @@ def inspection_map(
         wall_m=np.asarray(wall_m, dtype=np.float64),
         seen=np.asarray(face_view) >= 0,
         defect=np.asarray(defect, dtype=bool),
+        defect_depth_m=None if defect_depth_m is None else np.asarray(defect_depth_m, dtype=float),
     )

@@ -111,15 +111,6 @@ def test_the_quick_demo_executes_inspects_and_reads_the_table2_walls(
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 22: the delamination is now an air gap (50 um) in a 3-D FE patch recorded in "
-    "3-D from its three best views; the wall-call rule (service.virtual.twin.inspect) needs a resolved "
-    "wall below 75 % of nominal; in 1-D a patch-wide 50 um gap is refused as a model misfit "
-    "(20 um reads 2.39 mm for 2.05), and here it is not found (21.7 mm^2 of calls, all off it). It was found only while the 1-D "
-    "truncated wall stood in for it (the inverse crime). Open: a detection that does not need "
-    "the 1-D model to describe the defect",
-)
 def test_the_quick_demo_finds_the_hidden_defect(quick_run: tuple[Path, DemoResult]) -> None:
     out, _ = quick_run
     s = json.loads((out / "summary.json").read_text())

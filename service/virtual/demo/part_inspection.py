@@ -69,7 +69,13 @@ def inspect_part(
         progress=lambda s, f, m: report("twin", 0.5 + 0.45 * f, m),
     )
     verdict = evaluate(
-        inspection_map(part, vi.face_thickness_m, vi.mesh_map.face_view, vi.face_defect),
+        inspection_map(
+            part,
+            vi.face_thickness_m,
+            vi.mesh_map.face_view,
+            vi.face_defect,
+            vi.face_defect_depth_m,
+        ),
         criteria,
     )
     report("report", 0.96, "summary.json, the plan and the trajectory")

@@ -263,7 +263,13 @@ def run_demo(
     material = _updated_material(part, twin, poses, sequence, seed, report)
     vi = _inspect(part, twin, poses, hidden, _analysis(twin, material, sequence), report)
     verdict = evaluate(
-        inspection_map(part, vi.face_thickness_m, vi.mesh_map.face_view, vi.face_defect),
+        inspection_map(
+            part,
+            vi.face_thickness_m,
+            vi.mesh_map.face_view,
+            vi.face_defect,
+            vi.face_defect_depth_m,
+        ),
         criteria or AcceptanceCriteriaModel(),
     )
     report("thermal", 0.91, "the 1-D check of the Table 2 walls (both methods)")

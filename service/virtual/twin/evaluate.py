@@ -136,11 +136,14 @@ def score_defect(
     flagged: np.ndarray,
     depth_true_m: float,
     face_thickness_m: np.ndarray,
+    face_depth_m: np.ndarray | None = None,
 ) -> DefectScore:
     """Compare flagged faces (F,) bool with the true defect faces (F,) bool.
 
     Only the flagged faces connected to (touching or overlapping) the true region count as the
-    detection; other flagged faces are false calls, which lower the IoU.
+    detection; other flagged faces are false calls, which lower the IoU. The depth found is
+    the median of ``face_depth_m`` (F,) m over the detection where it holds a value (the
+    delamination map's depth), else of the mapped wall (a wall call reads the defect's depth).
     """
     area = np.asarray(part.mesh.area_faces, dtype=np.float64)
     centres = part.mesh.triangles_center
@@ -151,7 +154,11 @@ def score_defect(
         <= 3.0 * np.sqrt(area[truth].sum() / np.pi)
     )
     found = bool(inter > 0 and near.any())
-    depth = np.asarray(face_thickness_m)[near]
+    depth = np.full(near.sum(), np.nan)
+    if face_depth_m is not None:
+        depth = np.asarray(face_depth_m, dtype=np.float64)[near]
+    if not np.isfinite(depth).any():
+        depth = np.asarray(face_thickness_m)[near]
     depth = depth[np.isfinite(depth)]
     return DefectScore(
         found=found,

@@ -2,19 +2,30 @@
 into a thickness map, the maps go onto the mesh (per face, the pose of highest emissivity, the
 paper's rule), and the result is scored against the part's truth.
 
-The frame-wide defect call (``face_defect``) is made in each view's image, then mapped like
-the wall: a pixel is a call when its wall is resolved (the analysis flags it ok, thin or defect,
-not unresolved), its view sees the face at an emissivity of at least ``MIN_CALL_EMISSIVITY``,
-its wall is below ``DEFECT_WALL_FRACTION`` of the CAD's nominal wall there, and it belongs
-to a group of at least ``MIN_CALL_PIXELS`` such pixels (8-connected). A face takes the call
-of the view it takes its wall from. The fraction's noise budget (``MAX_NOISE_CALLS_PER_FRAME``)
+The frame-wide defect call (``face_defect``) is the delamination map of each view
+(``service.virtual.twin.delamination``: each pixel's log-slope contrast against the sound
+pixels of its own nominal wall around it, over the noise the record's cold frames state, a
+Bonferroni threshold of 0.01 false regions per view), mapped like the wall: a face takes the
+call of the view of highest emissivity among those that judged it, and the depth of its
+region (the region's log contrast fitted by a scaled 1-D gap model). It needs no model of the
+defect: the 1-D thickness fit refuses the 3-D patch's 50 um air gap as a model misfit. On the
+quick demo (seed 0) it finds the delamination in all three views that record it in 3-D
+(peak z 6-9 against a threshold of ~4.8) and calls nothing on the same frame with the patch
+sound.
+
+The wall rule is kept beside it (``face_wall_call``): a pixel is a call when its wall is
+resolved (the analysis flags it ok, thin or defect, not unresolved), its view sees the face at
+an emissivity of at least ``MIN_CALL_EMISSIVITY``, its wall is below ``DEFECT_WALL_FRACTION``
+of the CAD's nominal wall there, and it belongs to a group of at least ``MIN_CALL_PIXELS``
+such pixels (8-connected). The fraction's noise budget (``MAX_NOISE_CALLS_PER_FRAME``)
 holds only for pixels whose wall scatters little enough: a pixel whose own 1-sigma (the
 analysis' ``std_m``) exceeds ``max_call_sigma`` of its frame is not resolved for this
-inspection (its wall is dropped, it makes no call): at the weak edge of the lamp's footprint a
-short designed record reads walls too noisily to tell a delamination from noise. The rule is as
-good as ``std_m``: on the quick demo's sound frame the walls scatter 2.8 times wider than it
-states with the FEMU-designed record (2 s pulse, 7 s at 10 Hz) and 1.6 times with the paper's. The analysis' own defect map (thermal.defects, against
-the sound area of each image) is mapped beside it as ``face_defect_map``.
+inspection (its wall is dropped, it makes no call). The rule is as good as ``std_m``: on the
+quick demo's sound frame the walls scatter 2.8 times wider than it states with the
+FEMU-designed record (2 s pulse, 7 s at 10 Hz) and 1.6 times with the paper's, and the rule
+calls ~60 mm^2 of sound wall there, so it no longer makes the defect call. The analysis' own
+defect map (thermal.defects, against the sound area of each image) is mapped beside it as
+``face_defect_map``.
 """
 
 from __future__ import annotations
@@ -34,6 +45,7 @@ from api_schemas.provenance import PoseUncertaintyModel
 from planning.mapping import FaceMappingUncertainty, mapping_uncertainty, pose_uncertainty
 from planning.parts import Part
 from service.virtual.twin.camera import DigitalTwin, TwinCapture
+from service.virtual.twin.delamination import view_delaminations
 from service.virtual.twin.evaluate import DefectScore, Table2Row, score_defect, table2_rows
 from thermal.analysis import analyse
 from thermal.mapping import CameraView, MeshMap, map_to_mesh, pixel_faces
@@ -119,7 +131,10 @@ class VirtualInspection:
     the mesh; mesh_map the merge details (chosen view, its emissivity, overlaps); table2 the
     five locations; defect the score against the true defect (None without one);
     mapping_uncertainty per face how far its value may come from and the thickness spread
-    that causes (``planning.mapping``).
+    that causes (``planning.mapping``); face_defect is face_delamination (F,) bool, the
+    delamination map (``service.virtual.twin.delamination``), whose depth per face is
+    face_defect_depth_m (F,) m (NaN elsewhere); face_wall_call (F,) bool the wall rule's
+    calls, kept beside it (it calls sound walls on the quick demo's frame: module docstring).
     """
 
     mesh_map: MeshMap
@@ -131,16 +146,23 @@ class VirtualInspection:
     captures: int
     wall_time_s: dict[str, float]
     mapping_uncertainty: FaceMappingUncertainty
+    face_wall_call: np.ndarray | None = None
+    face_delamination: np.ndarray | None = None
+    face_defect_depth_m: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class _View:
-    """One analysed pose: its wall (h, w) m (NaN unresolved), wall call, and defect map."""
+    """One analysed pose: its wall (h, w) m (NaN unresolved), wall call, the analysis' defect
+    map, and the delamination map: 1 found, 0 judged sound, NaN not judged (h, w), and the
+    depth of each found pixel's region (h, w) m (NaN elsewhere or unresolved)."""
 
     capture: TwinCapture
     wall_m: np.ndarray
     call: np.ndarray
     defects: np.ndarray
+    delamination: np.ndarray
+    delamination_depth_m: np.ndarray
 
     def camera_view(self, values: np.ndarray) -> CameraView:
         cap = self.capture
@@ -230,11 +252,23 @@ def _record(
         faces = pixel_faces(mesh, view)
         nominal_px = np.where(faces >= 0, nominal[np.maximum(faces, 0)], np.nan)
         wall = np.where(too_noisy(std, nominal_px), np.nan, wall)
+        recorded_1d = np.zeros(faces.shape, dtype=bool)
         for j in hidden:
             if k not in solved[j]:
-                wall = np.where(np.isin(faces, twin.patch_faces(j)), np.nan, wall)
+                recorded_1d |= np.isin(faces, twin.patch_faces(j))
+        wall = np.where(recorded_1d, np.nan, wall)
         call = wall_calls(wall, nominal_px, np.asarray(cap.emissivity, dtype=np.float64))
-        views.append(_View(cap, wall, call, defects))
+        t = time.perf_counter()
+        found = view_delaminations(cap.thermogram, nominal_px, options, exclude=recorded_1d)
+        wall_time_s["delamination"] = wall_time_s.get("delamination", 0.0) + (
+            time.perf_counter() - t
+        )
+        depth_px = np.full(faces.shape, np.nan)
+        for i, region in enumerate(found.regions):
+            if region.depth_m is not None:
+                depth_px[found.labels == i + 1] = region.depth_m
+        delam = np.where(found.judged, found.defects.astype(float), np.nan)
+        views.append(_View(cap, wall, call, defects, delam, depth_px))
     return views
 
 
@@ -266,31 +300,26 @@ def inspect_virtually(
     views = _record(part, twin, poses, options, report, wall_time_s)
     t = time.perf_counter()
     mapped = map_to_mesh(twin.mesh, [v.camera_view(v.wall_m) for v in views])
-    # calls where the wall was resolved (NaN elsewhere: those pixels do not vote), and the
-    # analysis' defect map, each from the view the face is taken from (highest emissivity)
-    calls = map_to_mesh(
-        twin.mesh,
-        [
-            v.camera_view(np.where(np.isfinite(v.wall_m), v.call.astype(float), np.nan))
-            for v in views
-        ],
-    )
-    mapped_defects = map_to_mesh(twin.mesh, [v.camera_view(v.defects.astype(float)) for v in views])
+    calls = _mapped_calls(twin.mesh, views)
     wall_time_s["mapping"] = time.perf_counter() - t
     report("inspect", 1.0, f"{int((mapped.face_view >= 0).sum())} faces measured")
     thickness = mapped.face_values
-    called = np.nan_to_num(calls.face_values) > 0.5
-    flagged = np.nan_to_num(mapped_defects.face_values) > 0.5
+    called = calls["delamination"]
     score = None
     if truth is not None:
         score = score_defect(
-            part, np.asarray(truth, dtype=bool), called, depth_true_m or 0.0, thickness
+            part,
+            np.asarray(truth, dtype=bool),
+            called,
+            depth_true_m or 0.0,
+            thickness,
+            face_depth_m=calls["depth_m"],
         )
     return VirtualInspection(
         mesh_map=mapped,
         face_thickness_m=thickness,
         face_defect=called,
-        face_defect_map=flagged,
+        face_defect_map=calls["analysis"],
         table2=table2_rows(part, thickness),
         defect=score,
         captures=len(views),
@@ -302,4 +331,27 @@ def inspect_virtually(
             thickness,
             pose_sigma or pose_uncertainty(None),
         ),
+        face_wall_call=calls["wall"],
+        face_delamination=calls["delamination"],
+        face_defect_depth_m=calls["depth_m"],
     )
+
+
+def _mapped_calls(mesh: trimesh.Trimesh, views: Sequence[_View]) -> dict[str, np.ndarray]:
+    """Per face (F,), each from the view the face is taken from (highest emissivity among the
+    views that judged it): "wall" the wall calls (where the wall was resolved: NaN pixels do
+    not vote), "delamination" the delamination map's regions (where it judged the pixel),
+    "analysis" the analysis' own defect map, "depth_m" the depth of the delamination region
+    (NaN elsewhere)."""
+
+    def mapped(values: list[np.ndarray]) -> np.ndarray:
+        merged = map_to_mesh(mesh, [v.camera_view(x) for v, x in zip(views, values, strict=True)])
+        return np.asarray(merged.face_values)
+
+    wall = [np.where(np.isfinite(v.wall_m), v.call.astype(float), np.nan) for v in views]
+    return {
+        "wall": np.nan_to_num(mapped(wall)) > 0.5,
+        "delamination": np.nan_to_num(mapped([v.delamination for v in views])) > 0.5,
+        "analysis": np.nan_to_num(mapped([v.defects.astype(float) for v in views])) > 0.5,
+        "depth_m": mapped([v.delamination_depth_m for v in views]),
+    }
