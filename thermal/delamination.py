@@ -20,8 +20,8 @@ the defect:
 3. **Regions.** z is averaged over a Gaussian of ``smoothing_px`` (renormalised to unit
    variance under white noise, so a defect of a few pixels adds up; then divided by its
    robust spread over the view where that is wider) and the largest over the images is kept
-   per pixel. A region is a connected set above ``region_z`` whose peak reaches the
-   Bonferroni threshold of ``false_alarm_rate`` false regions per view over every judged
+   per pixel. A region is a connected set above ``region_z``, cut at half its peak, whose
+   peak reaches the Bonferroni threshold of ``false_alarm_rate`` false regions per view over every judged
    pixel and every image (conservative: neighbouring pixels and overlapping windows are
    counted as independent looks).
 
@@ -236,16 +236,21 @@ def bonferroni_z(rate: float, looks: float) -> float:
 
 def _regions(score: np.ndarray, opts: DelaminationOptions, peak_min: float) -> np.ndarray:
     """Labels (h, w) int32 of the connected sets above ``region_z`` whose peak reaches
-    ``peak_min`` and that hold ``min_pixels``."""
+    ``peak_min``, each cut at half its peak (the usual half-maximum sizing: a strong
+    contrast's smoothed halo stays above ``region_z`` far past the edge), holding
+    ``min_pixels``."""
     labels, n = ndimage.label(score > opts.region_z, structure=np.ones((3, 3)))
     out = np.zeros(score.shape, dtype=np.int32)
-    if not n:
-        return out
-    index = np.arange(1, n + 1)
-    peaks = np.asarray(ndimage.maximum(score, labels, index))
-    sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
-    for lab in index[(peaks >= peak_min) & (sizes >= opts.min_pixels)]:
-        out[labels == lab] = int(out.max()) + 1
+    for lab in range(1, n + 1):
+        m = labels == lab
+        peak = float(score[m].max())
+        if peak < peak_min:
+            continue
+        core, _ = ndimage.label(m & (score >= 0.5 * peak), structure=np.ones((3, 3)))
+        top = core[np.unravel_index(np.argmax(np.where(m, score, -np.inf)), score.shape)]
+        cut = core == top
+        if cut.sum() >= opts.min_pixels:
+            out[cut] = int(out.max()) + 1
     return out
 
 
