@@ -20,6 +20,11 @@ def verdict_blocks(v: Mapping[str, Any]) -> tuple[TextBlock | TableBlock, ...]:
         for r in v["failed_regions"]
     )
     text = f"Verdict: {v['verdict'].upper()}." + (f" Failed: {where}." if where else "")
+    # what share the verdict rests on: the rest of the part was not seen, so not judged
+    seen = next((c for c in v["criteria"] if c["criterion"] == "min_coverage"
+                 and c["scope"] == "part" and c["measured"] is not None), None)  # fmt: skip
+    if seen is not None:
+        text += f" Judged on the {seen['measured']:.0%} of the part's area the views saw."
     rows = tuple(
         (
             c["scope"],

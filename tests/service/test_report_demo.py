@@ -7,6 +7,7 @@ import base64
 import io
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +15,15 @@ import pytest
 import trimesh
 from PIL import Image
 
+from api_schemas.verdict import AcceptanceCriteriaModel, LimitsModel
+from planning.camera import Camera
 from service.virtual.demo import TABLE2_MM, DemoResult
 from service.virtual.demo.report import PNG_FILES, write_report_folder
+from service.virtual.demo.virtual import twin_options, view_analysis
+from service.virtual.twin import DigitalTwin
+from service.virtual.twin.inspect import VirtualInspection, inspect_virtually
+from service.virtual.twin.scenario import delamination_patch, demo_defect
+from service.virtual.verdict import evaluate, inspection_map
 
 
 @pytest.fixture(scope="module")
@@ -119,6 +127,74 @@ def test_the_quick_demo_finds_the_hidden_defect(quick_run: tuple[Path, DemoResul
     assert s["defect_found"]
     assert s["defect_position_error_mm"] < 2.0 * s["defect"]["radius_mm"]
     assert abs(s["defect_depth_error"]) < 0.2
+
+
+# Screening criteria a request for the quick plan states (api_schemas.verdict: the limits are
+# the request's): its 12 views see a fifth of the frame (coverage 0.20 on seed 0), so the
+# coverage it asks for is 0.15, and its short designed record reads sound walls as low as
+# 0.78 of nominal at the 2 % tail (the walls scatter ~2.8x wider than the analysis states:
+# service.virtual.twin.inspect), so it holds the walls to the defect fraction of the wall rule
+# (0.75) instead of 0.85. The defect limits stay the defaults. The full-fidelity defaults are
+# untouched; the verdict states the seen share it rests on.
+QUICK_SCREENING = AcceptanceCriteriaModel(
+    part=LimitsModel(min_coverage=0.15, min_wall_fraction=0.75)
+)
+
+
+def _verdict(result: DemoResult, vi: VirtualInspection, criteria: AcceptanceCriteriaModel):  # type: ignore[no-untyped-def]
+    part = result.plan.cell.part
+    m = inspection_map(part, vi.face_thickness_m, vi.mesh_map.face_view, vi.face_defect,
+                       vi.face_defect_depth_m)  # fmt: skip
+    return evaluate(m, criteria)
+
+
+@pytest.mark.slow
+def test_the_verdict_rejects_the_delaminated_frame_naming_the_region(
+    quick_run: tuple[Path, DemoResult],
+) -> None:
+    out, result = quick_run
+    assert result.verdict is not None and result.inspection is not None
+    part = result.plan.cell.part
+    hidden = demo_defect(part)
+    for v in (result.verdict, _verdict(result, result.inspection, QUICK_SCREENING)):
+        assert v.verdict == "rejected"
+        # rejected for the delamination alone, named on the down tube, where it is
+        rejecting = {
+            c.criterion for c in v.criteria if c.outcome == "fail" and c.effect == "reject"
+        }
+        assert rejecting == {"max_defect_area_m2"}, v.criteria
+        (region,) = [r for r in v.failed_regions if r.criterion == "max_defect_area_m2"]
+        assert region.region == hidden.label == "down_tube"
+        error = np.linalg.norm(np.asarray(region.centroid_m) - np.asarray(hidden.centre_m))
+        assert error < 2.0 * hidden.radius_m, error
+    s = json.loads((out / "summary.json").read_text())
+    assert s["verdict"]["verdict"] == "rejected"
+    assert "Judged on the" in (out / "report.html").read_text()
+
+
+@pytest.mark.slow  # the twin of the sound frame records and analyses the 12 views: ~20 s
+def test_the_same_frame_without_the_delamination_raises_no_call_and_is_accepted(
+    quick_run: tuple[Path, DemoResult],
+) -> None:
+    """The quick demo's frame, plan, poses, designed sequence and fitted laminate, with the
+    delamination's 3-D patch solved on the sound wall: nothing is called, and the screening
+    criteria accept it on the share the views saw (the same criteria reject the frame with
+    the delamination)."""
+    _, result = quick_run
+    assert result.execution is not None and result.inspection is not None
+    plan, part = result.plan, result.plan.cell.part
+    patch = replace(delamination_patch(part, plan.cell, demo_defect(part)), defect_faces=())
+    twin = DigitalTwin(part, plan.cell, Camera(), twin_options(True, result.sequence),
+                       fe3d_patches=[patch])  # fmt: skip
+    analysis = view_analysis(twin, result.material, result.sequence)
+    vi = inspect_virtually(part, twin, list(result.execution.poses), analysis)
+    assert vi.face_delamination is not None and not vi.face_defect.any()
+    v = _verdict(result, vi, QUICK_SCREENING)
+    assert v.verdict == "accepted", v.criteria
+    seen = next(c for c in v.criteria if c.criterion == "min_coverage")
+    assert seen.measured is not None and 0.15 <= seen.measured < 0.5  # a fifth was judged
+    # under the full defaults it needs review (too little seen), it is never accepted
+    assert _verdict(result, vi, AcceptanceCriteriaModel()).verdict == "needs_review"
 
 
 @pytest.mark.slow

@@ -390,6 +390,14 @@ def inspection_summary(vi: VirtualInspection, defect: Delamination | None) -> di
         # the frame-wide call (service.virtual.twin.inspect): every flagged face, and those off the defect
         "defect_called_area_mm2": None if d is None else d.called_area_m2 * 1e6,
         "defect_false_call_area_mm2": None if d is None else d.false_call_area_m2 * 1e6,
+        "defect_depth_found_mm": None
+        if d is None or d.depth_found_m is None
+        else d.depth_found_m * 1e3,
+        # the wall rule's calls (below 75 % of nominal), no longer the defect call: on the
+        # quick demo it calls sound walls (service.virtual.twin.inspect)
+        "wall_rule_call_faces": None
+        if vi.face_wall_call is None
+        else int(np.count_nonzero(vi.face_wall_call)),
         "measured_face_fraction": float(np.isfinite(vi.face_thickness_m).mean()),
         # how far a mapped value may have come from (the cell's calibration residuals, or the
         # stated default when none was measured) and the thickness spread that causes

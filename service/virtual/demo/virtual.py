@@ -60,7 +60,15 @@ from service.virtual.twin.inspect import VirtualInspection, inspect_virtually
 from service.virtual.twin.scenario import delamination_patch, demo_defect, table2_patches
 from service.virtual.verdict import evaluate, inspection_map
 
-__all__ = ["TABLE2_MM", "DemoResult", "quick_plan_options", "run_demo", "simulate_tube_patch"]
+__all__ = [
+    "TABLE2_MM",
+    "DemoResult",
+    "quick_plan_options",
+    "run_demo",
+    "simulate_tube_patch",
+    "twin_options",
+    "view_analysis",
+]
 
 Progress = Callable[[str, float, str], None]
 
@@ -261,7 +269,7 @@ def run_demo(
     hidden = demo_defect(part) if defect else None
     twin = _twin(part, plan, hidden, quick, sequence, lamp)
     material = _updated_material(part, twin, poses, sequence, seed, report)
-    vi = _inspect(part, twin, poses, hidden, _analysis(twin, material, sequence), report)
+    vi = _inspect(part, twin, poses, hidden, view_analysis(twin, material, sequence), report)
     verdict = evaluate(
         inspection_map(
             part,
@@ -361,7 +369,7 @@ def _plan(
     return plan, sequence, paper_cycle_s
 
 
-def _analysis(
+def view_analysis(
     twin: DigitalTwin, material: ReferenceFit | None, sequence: DesignedSequence | None
 ) -> AnalysisOptionsModel:
     """The analysis of every view: with the fitted laminate and the design's window."""
