@@ -23,7 +23,7 @@ from service.virtual.demo.virtual import twin_options, view_analysis
 from service.virtual.twin import DigitalTwin
 from service.virtual.twin.inspect import VirtualInspection, inspect_virtually
 from service.virtual.twin.scenario import delamination_patch, demo_defect
-from service.virtual.verdict import evaluate, inspection_map
+from service.virtual.verdict import evaluate
 
 
 @pytest.fixture(scope="module")
@@ -142,10 +142,7 @@ QUICK_SCREENING = AcceptanceCriteriaModel(
 
 
 def _verdict(result: DemoResult, vi: VirtualInspection, criteria: AcceptanceCriteriaModel):  # type: ignore[no-untyped-def]
-    part = result.plan.cell.part
-    m = inspection_map(part, vi.face_thickness_m, vi.mesh_map.face_view, vi.face_defect,
-                       vi.face_defect_depth_m)  # fmt: skip
-    return evaluate(m, criteria)
+    return evaluate(vi.inspection_map(result.plan.cell.part), criteria)
 
 
 @pytest.mark.slow

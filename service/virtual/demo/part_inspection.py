@@ -26,7 +26,7 @@ from service.virtual.demo.execution import execute_on_simulator
 from service.virtual.demo.virtual import quick_plan_options, twin_options
 from service.virtual.twin import DigitalTwin
 from service.virtual.twin.inspect import VirtualInspection, inspect_virtually
-from service.virtual.verdict import evaluate, inspection_map
+from service.virtual.verdict import evaluate
 
 __all__ = ["PartInspection", "inspect_part"]
 
@@ -69,13 +69,7 @@ def inspect_part(
         progress=lambda s, f, m: report("twin", 0.5 + 0.45 * f, m),
     )
     verdict = evaluate(
-        inspection_map(
-            part,
-            vi.face_thickness_m,
-            vi.mesh_map.face_view,
-            vi.face_defect,
-            vi.face_defect_depth_m,
-        ),
+        vi.inspection_map(part),
         criteria,
     )
     report("report", 0.96, "summary.json, the plan and the trajectory")

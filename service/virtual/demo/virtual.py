@@ -58,7 +58,7 @@ from service.virtual.twin.evaluate import TABLE2, location_faces
 from service.virtual.twin.flux import table2_fluxes
 from service.virtual.twin.inspect import VirtualInspection, inspect_virtually
 from service.virtual.twin.scenario import delamination_patch, demo_defect, table2_patches
-from service.virtual.verdict import evaluate, inspection_map
+from service.virtual.verdict import evaluate
 
 __all__ = [
     "TABLE2_MM",
@@ -271,13 +271,7 @@ def run_demo(
     material = _updated_material(part, twin, poses, sequence, seed, report)
     vi = _inspect(part, twin, poses, hidden, view_analysis(twin, material, sequence), report)
     verdict = evaluate(
-        inspection_map(
-            part,
-            vi.face_thickness_m,
-            vi.mesh_map.face_view,
-            vi.face_defect,
-            vi.face_defect_depth_m,
-        ),
+        vi.inspection_map(part),
         criteria or AcceptanceCriteriaModel(),
     )
     report("thermal", 0.91, "the 1-D check of the Table 2 walls (both methods)")

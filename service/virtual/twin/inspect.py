@@ -47,6 +47,7 @@ from planning.parts import Part
 from service.virtual.twin.camera import DigitalTwin, TwinCapture
 from service.virtual.twin.delamination import view_delaminations
 from service.virtual.twin.evaluate import DefectScore, Table2Row, score_defect, table2_rows
+from service.virtual.verdict import InspectionMap, inspection_map
 from thermal.analysis import analyse
 from thermal.mapping import CameraView, MeshMap, map_to_mesh, pixel_faces
 from thermal.thermogram import Thermogram
@@ -149,6 +150,17 @@ class VirtualInspection:
     face_wall_call: np.ndarray | None = None
     face_delamination: np.ndarray | None = None
     face_defect_depth_m: np.ndarray | None = None
+
+    def inspection_map(self, part: Part) -> InspectionMap:
+        """What the verdict judges (``service.virtual.verdict``): the mapped wall, the faces
+        seen, the defect calls and their depth on ``part``'s mesh."""
+        return inspection_map(
+            part,
+            self.face_thickness_m,
+            self.mesh_map.face_view,
+            self.face_defect,
+            self.face_defect_depth_m,
+        )
 
 
 @dataclass(frozen=True, eq=False)
