@@ -25,7 +25,7 @@ the defect:
    pixel and every image (conservative: neighbouring pixels and overlapping windows are
    counted as independent looks).
 
-Depth (with a ``depth_model``): the region's mean log rise minus that of the sound ring around
+Depth (with a ``depth_model``): the mean log rise of the region's core (``depth_core``) minus that of the sound ring around
 it is fitted, over the whole record, by a constant (flux and emissivity) plus a free scale
 >= 0 times the 1-D log contrast of a gap at depth d in the group's laminate (the caller's
 model: its stack, losses, heating and the gap's assumed opening), d on a grid. The scale takes
@@ -77,6 +77,12 @@ class DelaminationOptions:
     false_alarm_rate: float = 0.01  # false regions per view on a sound record
     min_pixels: int = 2
     min_snr: float = 5.0  # a pixel is judged when its peak rise is this many sigma
+    # The depth is fitted on the region's pixels within this share of its peak score: those
+    # over the gap's middle, where the 1-D model holds best (at its rim the heat flows round
+    # it and the contrast fades early, which reads shallower). Compared on the quick demo's
+    # seeds 0 and 1 (the five views that record the gap in 3-D): 0.5 (the whole region) reads
+    # 0.55-0.83 mm for 0.8, 0.75 reads 0.65-0.83 mm.
+    depth_core: float = 0.75
 
 
 @dataclass(frozen=True)
@@ -300,9 +306,11 @@ def _fit_depth(
 def _region_depth(
     rise: np.ndarray, t: np.ndarray, labels: np.ndarray, i: int, groups: np.ndarray,
     judged: np.ndarray, sigma_k: float, opts: DelaminationOptions, model: DepthModel | None,
+    score: np.ndarray,
 ) -> tuple[float | None, float]:  # fmt: skip
-    """Region ``i``'s depth from its log contrast against the ring of sound pixels of its
-    group around it (``ring_px`` beyond its edge, outside every region); see ``_fit_depth``."""
+    """Region ``i``'s depth from the log contrast of its core (``depth_core``) against the
+    ring of sound pixels of its group around it (``ring_px`` beyond its edge, outside every
+    region); see ``_fit_depth``."""
     m = labels == i
     g = int(np.bincount(groups[m]).argmax())
     inner, outer = (max(1, int(r)) for r in opts.ring_px)
@@ -312,7 +320,8 @@ def _region_depth(
     ring &= judged & (groups == g) & (labels == 0)
     if model is None or ring.sum() < opts.min_ring_pixels:
         return None, 0.0
-    y_in, v_in = _log_mean(rise, m, sigma_k)
+    core = m & (score >= opts.depth_core * float(score[m].max()))
+    y_in, v_in = _log_mean(rise, core, sigma_k)
     y_out, v_out = _log_mean(rise, ring, sigma_k)
     return _fit_depth(y_in - y_out, v_in + v_out, t, g, model)
 
@@ -370,7 +379,16 @@ def detect_delaminations(
         m = labels == i
         ys, xs = np.nonzero(m)
         depth, scale = _region_depth(
-            rise[after], ta, labels, i, np.asarray(groups), judged, sigma, opts, depth_model
+            rise[after],
+            ta,
+            labels,
+            i,
+            np.asarray(groups),
+            judged,
+            sigma,
+            opts,
+            depth_model,
+            score,
         )
         regions.append(
             DelaminationRegion(
