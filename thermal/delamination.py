@@ -365,12 +365,12 @@ def detect_delaminations(
                                judged, (), np.inf, sigma)  # fmt: skip
     ta = t[after]
     slopes, sigmas, starts = slope_images(rise[after], ta, sigma, opts)
-    zs, res, var = [], [], []
-    for s, sg in zip(slopes, sigmas, strict=True):
-        z, r = _z_image(s, sg, groups, judged, opts)
-        zs.append(_pooled(_smoothed(z, judged, opts.smoothing_px), judged))
-        res.append(r)
-        var.append(sg**2)
+    zs = [
+        _pooled(
+            _smoothed(_z_image(s, sg, groups, judged, opts)[0], judged, opts.smoothing_px), judged
+        )
+        for s, sg in zip(slopes, sigmas, strict=True)
+    ]
     score = np.max(zs, axis=0)
     threshold = bonferroni_z(opts.false_alarm_rate, float(judged.sum()) * len(starts))
     labels = _regions(score, opts, threshold)
@@ -378,25 +378,8 @@ def detect_delaminations(
     for i in range(1, int(labels.max()) + 1):
         m = labels == i
         ys, xs = np.nonzero(m)
-        depth, scale = _region_depth(
-            rise[after],
-            ta,
-            labels,
-            i,
-            np.asarray(groups),
-            judged,
-            sigma,
-            opts,
-            depth_model,
-            score,
-        )
-        regions.append(
-            DelaminationRegion(
-                int(m.sum()),
-                (float(xs.mean()), float(ys.mean())),
-                float(score[m].max()),
-                depth,
-                scale,
-            )
-        )
+        depth, scale = _region_depth(rise[after], ta, labels, i, np.asarray(groups), judged,
+                                     sigma, opts, depth_model, score)  # fmt: skip
+        regions.append(DelaminationRegion(int(m.sum()), (float(xs.mean()), float(ys.mean())),
+                                          float(score[m].max()), depth, scale))  # fmt: skip
     return DelaminationMap(labels > 0, labels, score, judged, tuple(regions), threshold, sigma)

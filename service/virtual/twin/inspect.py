@@ -134,7 +134,8 @@ class VirtualInspection:
     mapping_uncertainty per face how far its value may come from and the thickness spread
     that causes (``planning.mapping``); face_defect is face_delamination (F,) bool, the
     delamination map (``service.virtual.twin.delamination``), whose depth per face is
-    face_defect_depth_m (F,) m (NaN elsewhere); face_wall_call (F,) bool the wall rule's
+    face_defect_depth_m (F,) m (NaN elsewhere; the resolved wall where the wall rule calls
+    the face too); face_wall_call (F,) bool the wall rule's
     calls, kept beside it (it calls sound walls on the quick demo's frame: module docstring).
     """
 
@@ -317,6 +318,11 @@ def inspect_virtually(
     report("inspect", 1.0, f"{int((mapped.face_view >= 0).sum())} faces measured")
     thickness = mapped.face_values
     called = calls["delamination"]
+    # where the 1-D model describes the defect (its wall resolved and called below the
+    # fraction: a gap that stops the heat, a wall of its depth) that wall is the depth; where
+    # it refuses it (a partly transparent gap, lateral flow round its rim), the map's fit
+    depth = np.where(called & calls["wall"], thickness, calls["depth_m"])
+    depth = np.where(called, depth, np.nan)
     score = None
     if truth is not None:
         score = score_defect(
@@ -325,7 +331,7 @@ def inspect_virtually(
             called,
             depth_true_m or 0.0,
             thickness,
-            face_depth_m=calls["depth_m"],
+            face_depth_m=depth,
         )
     return VirtualInspection(
         mesh_map=mapped,
@@ -345,7 +351,7 @@ def inspect_virtually(
         ),
         face_wall_call=calls["wall"],
         face_delamination=calls["delamination"],
-        face_defect_depth_m=calls["depth_m"],
+        face_defect_depth_m=depth,
     )
 
 
