@@ -5,7 +5,8 @@ Modules: ``laminate``, ``excitation`` (the lamp), ``quadrupole`` (exact 1-D), ``
 ``heating`` (flash / pulse / step of a record), ``slab`` (1-D slab under any heating),
 ``preprocess``, ``ppt`` (pulsed phase thermography), ``thickness`` (forward models, blind
 frequency, model inversion, flags), ``adequacy`` (does the model describe the pixel),
-``defects`` (defect maps), ``material_fit`` (slab parameters on a sound area),
+``defects`` (defect maps), ``delamination`` (delaminations by their contrast against the
+sound ring of their own laminate, depth from its time structure), ``material_fit`` (slab parameters on a sound area),
 ``analysis`` + ``analysis_options`` (the pipeline), ``mapping``. Units are SI, temperatures in K.
 
 Exception tree (``thermal.errors``)::
