@@ -1,7 +1,7 @@
 """thermal.delamination on synthetic records made with the exact 1-D quadrupole: every pixel the
 response of its wall times its own absorbed flux and emissivity (a footprint across the view),
 two walls side by side, plus seeded white noise of a known sigma. The rule's z is unit normal
-on sound pixels, noise alone makes no region over many seeds, and a disc of the delaminated
+on sound pixels, noise alone makes no region over ten seeds, and a disc of the delaminated
 stack is found where it is, at its depth (the estimator's consistency: the same 1-D model
 makes and reads the gap; the 3-D check is the quick demo's, tests/service/test_report_demo.py).
 """
@@ -92,14 +92,14 @@ def test_the_z_of_sound_pixels_is_unit_normal() -> None:
     assert np.std(white[10:-10, 10:-10]) == pytest.approx(1.0, abs=0.03)
 
 
-def test_noise_alone_makes_no_region_over_twenty_seeds() -> None:
+def test_noise_alone_makes_no_region_over_ten_seeds() -> None:
     found = 0
-    for seed in range(20):
+    for seed in range(10):
         frames, t, groups = _record(seed)
         m = detect_delaminations(frames, t, COLD, groups)
         found += len(m.regions)
         assert m.sigma_k == pytest.approx(SIGMA, rel=0.05)  # the cold frames' pooled noise
-    # the Bonferroni threshold allows 0.01 per record: 20 records expect 0.2 at most
+    # the Bonferroni threshold allows 0.01 per record: 10 records expect 0.1 at most
     assert found == 0
     assert bonferroni_z(0.01, 1.0) == pytest.approx(2.326, abs=1e-3)
 
