@@ -59,7 +59,8 @@ __all__ = [
 # (group, gap depth m or None for the sound wall, times s) -> the 1-D front-face rise (n,) of
 # that group's laminate (any scale), or None where no gap can sit at that depth
 DepthModel = Callable[[int, float | None, np.ndarray], np.ndarray | None]
-# depths the onset table is computed at, m (the paint's 0.1 mm to a 10 mm wall)
+# depths the fit tries, m (below the 0.11 mm paint to an 8 mm wall; the model refuses those
+# outside its stack)
 DEPTH_GRID_M = tuple(float(d) for d in np.geomspace(0.15e-3, 8e-3, 40))
 
 
@@ -70,7 +71,9 @@ class DelaminationOptions:
     images: int = 24  # log-spaced window starts
     ratio: float = 2.0  # one octave of time per window
     earliest_s: float = 0.0  # first window start after the heating start
-    ring_px: tuple[float, float] = (3.0, 8.0)  # inner, outer radius of the neighbourhood
+    # inner, outer radius of the sound neighbourhood: beyond a few-pixel defect's own blur,
+    # near enough that its wall is the pixel's (set for the quick twin's ~5 mm pixels)
+    ring_px: tuple[float, float] = (3.0, 8.0)
     min_ring_pixels: int = 8
     smoothing_px: float = 1.0
     region_z: float = 3.0
