@@ -6,8 +6,7 @@ model misfit), but it holds the heat above it, so the surface over it cools more
 the sound wall around it once the heat has reached its depth. The detection needs no model of
 the defect:
 
-1. **Images.** The log-log slope d ln T / d ln t of each pixel's rise (of radiance, in kelvin:
-   ``_radiance_rise``), the least-squares slope
+1. **Images.** The log-log slope d ln T / d ln t of each pixel's rise, the least-squares slope
    over every frame of an octave [t, 2 t] of time since the heating start, at log-spaced t.
    The slope does not depend on the absorbed flux or the emissivity (they scale T), so every
    sound pixel of one laminate reads the same slope at the same time. Its 1-sigma per pixel
@@ -330,17 +329,6 @@ def _region_depth(
     return _fit_depth(y_in - y_out, v_in + v_out, t, g, model)
 
 
-def _radiance_rise(f: np.ndarray, cold_frames: int) -> np.ndarray:
-    """The rise (n, h, w) in kelvin of the radiance above the cold frames' level, (T^4 -
-    T_cold^4) / (4 T_cold^3): a blackbody-calibrated camera reads a grey surface's
-    T_app^4 = eps T^4 + (1 - eps) T_amb^4, so this rise is eps times the surface's own, with
-    no dependence on eps left in its log slope (the apparent temperature's rise is not: its
-    curvature in T differs with eps, ~1 % of slope per 5 K between eps 0.85 and 0.4, which at
-    a full record's noise is tens of sigma)."""
-    cold = f[:cold_frames].mean(axis=0)
-    return (f**4 - cold**4) / (4.0 * cold**3)
-
-
 def detect_delaminations(
     frames: np.ndarray,
     times_s: np.ndarray,
@@ -367,7 +355,7 @@ def detect_delaminations(
     t = np.asarray(times_s, dtype=np.float64)
     if cold_frames < 2 or f.shape[0] != t.size:
         raise AnalysisError("the delamination map needs >= 2 cold frames and a time per frame")
-    rise = _radiance_rise(f, cold_frames)
+    rise = f - f[:cold_frames].mean(axis=0)
     on = np.asarray(groups) >= 0
     var_px = f[:cold_frames].var(axis=0, ddof=1)
     sigma = float(np.sqrt(np.mean(var_px[on]))) if on.any() else 0.0
