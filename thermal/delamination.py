@@ -133,12 +133,12 @@ def _windows(t: np.ndarray, count: int, ratio: float) -> list[tuple[int, int]]:
 
 
 def slope_images(
-    rise: np.ndarray, t: np.ndarray, sigma_k: float | np.ndarray, options: DelaminationOptions
+    rise: np.ndarray, t: np.ndarray, sigma_k: float, options: DelaminationOptions
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Log-log slopes (m, h, w), their 1-sigma (m, h, w) and window starts (m,) s.
 
     ``rise`` (n, h, w) K above the cold frames at ``t`` (n,) s > 0 since the heating start;
-    ``sigma_k`` the temporal noise of one frame, K (or per pixel, (h, w)). Rises at or below 0.5 sigma are clipped
+    ``sigma_k`` the temporal noise of one frame, K. Rises at or below 0.5 sigma are clipped
     there (their slope carries no information; their sigma says so).
     """
     wins = _windows(t, options.images, options.ratio)
@@ -263,13 +263,9 @@ def _regions(score: np.ndarray, opts: DelaminationOptions, peak_min: float) -> n
     return out
 
 
-def _log_mean(
-    rise: np.ndarray, mask: np.ndarray, sigma_k: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Mean ln rise (n,) over the ``mask`` pixels and its variance (n,) from the noise
-    ``sigma_k`` (h, w) K."""
+def _log_mean(rise: np.ndarray, mask: np.ndarray, sigma_k: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean ln rise (n,) over the ``mask`` pixels and its variance (n,) from the noise."""
     r = rise[:, mask]
-    sigma_k = sigma_k[mask]
     floor = 0.5 * sigma_k
     y = np.log(np.maximum(r, floor)).mean(axis=1)
     smooth = ndimage.uniform_filter1d(r, 5, axis=0, mode="nearest")
@@ -312,7 +308,7 @@ def _fit_depth(
 
 def _region_depth(
     rise: np.ndarray, t: np.ndarray, labels: np.ndarray, i: int, groups: np.ndarray,
-    judged: np.ndarray, sigma_k: np.ndarray, opts: DelaminationOptions, model: DepthModel | None,
+    judged: np.ndarray, sigma_k: float, opts: DelaminationOptions, model: DepthModel | None,
     score: np.ndarray,
 ) -> tuple[float | None, float]:  # fmt: skip
     """Region ``i``'s depth from the log contrast of its core (``depth_core``) against the
@@ -333,20 +329,6 @@ def _region_depth(
     return _fit_depth(y_in - y_out, v_in + v_out, t, g, model)
 
 
-def _surface_rise(f: np.ndarray, cold_frames: int, emissivity: np.ndarray | None) -> np.ndarray:
-    """The rise (n, h, w) K above the cold frames: of the apparent temperature, or with the
-    pixels' ``emissivity`` (h, w) of the surface itself. A blackbody-calibrated camera reads
-    a grey surface's T_app^4 = eps T^4 + (1 - eps) T_amb^4, whose rise curves with T by an
-    amount that differs with eps (~1 % of log slope per 5 K between eps 0.85 and 0.4: tens
-    of sigma at a full record's noise, where the ring mixes emissivities at a tube's rim)."""
-    cold = f[:cold_frames].mean(axis=0)
-    if emissivity is None:
-        return f - cold
-    eps = np.clip(np.asarray(emissivity, dtype=np.float64), 1e-3, 1.0)
-    surface = np.maximum((f**4 - (1.0 - eps) * cold**4) / eps, 0.0) ** 0.25
-    return surface - cold
-
-
 def detect_delaminations(
     frames: np.ndarray,
     times_s: np.ndarray,
@@ -355,7 +337,6 @@ def detect_delaminations(
     *,
     options: DelaminationOptions | None = None,
     depth_model: DepthModel | None = None,
-    emissivity: np.ndarray | None = None,
 ) -> DelaminationMap:
     """Delamination map of one record by the rule of the module docstring.
 
@@ -368,32 +349,25 @@ def detect_delaminations(
         not judged (off the part).
     depth_model : the 1-D rise of a group's laminate with a gap at a depth (``DepthModel``);
         None: no depths.
-    emissivity : ndarray, shape (h, w), optional — each pixel's directional emissivity (the
-        inspection's emission map): the frames are then read as the surface's temperature
-        (``_surface_rise``); default the apparent temperature.
     """
     opts = options or DelaminationOptions()
     f = np.asarray(frames, dtype=np.float64)
     t = np.asarray(times_s, dtype=np.float64)
     if cold_frames < 2 or f.shape[0] != t.size:
         raise AnalysisError("the delamination map needs >= 2 cold frames and a time per frame")
-    rise = _surface_rise(f, cold_frames, emissivity)
+    rise = f - f[:cold_frames].mean(axis=0)
     on = np.asarray(groups) >= 0
     var_px = f[:cold_frames].var(axis=0, ddof=1)
     sigma = float(np.sqrt(np.mean(var_px[on]))) if on.any() else 0.0
     after = t > max(opts.earliest_s, 0.0)
     peak = ndimage.uniform_filter1d(rise[after], 5, axis=0).max(axis=0)
-    # the surface's noise: the camera's over d T_app / d T, ~eps
-    sig = np.full(on.shape, sigma)
-    if emissivity is not None:
-        sig = sigma / np.clip(np.asarray(emissivity, dtype=np.float64), 1e-3, 1.0)
-    judged = on & (peak >= opts.min_snr * np.maximum(sig, 1e-12))
+    judged = on & (peak >= opts.min_snr * max(sigma, 1e-12))
     if judged.sum() < opts.min_ring_pixels or sigma <= 0:
         empty = np.zeros(judged.shape, dtype=bool)
         return DelaminationMap(empty, np.zeros(judged.shape, np.int32), np.zeros(judged.shape),
                                judged, (), np.inf, sigma)  # fmt: skip
     ta = t[after]
-    slopes, sigmas, starts = slope_images(rise[after], ta, sig, opts)
+    slopes, sigmas, starts = slope_images(rise[after], ta, sigma, opts)
     zs = [
         _pooled(
             _smoothed(_z_image(s, sg, groups, judged, opts)[0], judged, opts.smoothing_px), judged
@@ -408,7 +382,7 @@ def detect_delaminations(
         m = labels == i
         ys, xs = np.nonzero(m)
         depth, scale = _region_depth(rise[after], ta, labels, i, np.asarray(groups), judged,
-                                     sig, opts, depth_model, score)  # fmt: skip
+                                     sigma, opts, depth_model, score)  # fmt: skip
         regions.append(DelaminationRegion(int(m.sum()), (float(xs.mean()), float(ys.mean())),
                                           float(score[m].max()), depth, scale))  # fmt: skip
     return DelaminationMap(labels > 0, labels, score, judged, tuple(regions), threshold, sigma)

@@ -93,7 +93,6 @@ def view_delaminations(
     nominal_px: np.ndarray,
     options: AnalysisOptionsModel,
     exclude: np.ndarray | None = None,
-    emissivity: np.ndarray | None = None,
 ) -> DelaminationMap:
     """The delamination map (``thermal.delamination``) of one view's record, its pixels
     grouped by ``nominal_px`` (h, w) m, with depths by ``depth_model``."""
@@ -110,5 +109,4 @@ def view_delaminations(
         thermogram.cold_frames,
         groups,
         depth_model=depth_model(options, walls, thermogram.pulse_s),
-        emissivity=emissivity,
     )

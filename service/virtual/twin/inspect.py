@@ -272,8 +272,7 @@ def _record(
         wall = np.where(recorded_1d, np.nan, wall)
         call = wall_calls(wall, nominal_px, np.asarray(cap.emissivity, dtype=np.float64))
         t = time.perf_counter()
-        found = view_delaminations(cap.thermogram, nominal_px, options, exclude=recorded_1d,
-                                   emissivity=np.asarray(cap.emissivity))  # fmt: skip
+        found = view_delaminations(cap.thermogram, nominal_px, options, exclude=recorded_1d)
         wall_time_s["delamination"] = wall_time_s.get("delamination", 0.0) + (
             time.perf_counter() - t
         )
