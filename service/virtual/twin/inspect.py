@@ -11,7 +11,11 @@ region (the region's log contrast fitted by a scaled 1-D gap model). It needs no
 defect: the 1-D thickness fit refuses the 3-D patch's 50 um air gap as a model misfit. On the
 quick demo (seed 0) it finds the delamination in all three views that record it in 3-D
 (peak z 6-9 against a threshold of ~4.8) and calls nothing on the same frame with the patch
-sound.
+sound (seeds 1 and 2 alike). At the default fidelity (4 x 4 binning, the paper's 40 Hz record,
+seed 0) it finds it 1.1 mm off at 0.70 mm, but also makes four false regions of 48-73 mm^2 on
+sound walls, two at the Table 2 locations' 3-D patches and two on 1-D walls: at that record's
+noise some systematic difference between a pixel and its ring is tens of sigma; not yet
+found (neither the emissivity's curvature of the apparent temperature nor the radiance).
 
 The wall rule is kept beside it (``face_wall_call``): a pixel is a call when its wall is
 resolved (the analysis flags it ok, thin or defect, not unresolved), its view sees the face at
