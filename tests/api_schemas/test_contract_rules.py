@@ -250,7 +250,9 @@ def test_every_model_validator_of_the_contract_has_its_rule_here() -> None:
                 isinstance(obj, type)
                 and issubclass(obj, BaseModel)
                 and obj.__module__ == info.name
-                and obj.__pydantic_decorators__.model_validators
+                # Frozen's own validator is a type rule (the schema's "type" of a number or
+                # a boolean); the rules here relate fields
+                and set(obj.__pydantic_decorators__.model_validators) - {"_json_types_as_declared"}
             ):
                 with_validators.add(obj)
     covered = {m for m, _, _ in STATED} | {r[0] for r in RELATIONS}

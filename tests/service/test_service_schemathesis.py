@@ -69,11 +69,6 @@ _REFERENCE_ERRORS = {"not_found", "invalid_reference", "invalid_part"}
 _ADMISSION_ERRORS = {"legs_disjoint", "cli_only", *RELATION_ERRORS}
 
 
-# pydantic's lax mode takes JSON true/false where a number is declared (api_schemas'
-# models are not strict), so a mutation of a number into a boolean is accepted there.
-_LAX_NUMBERS = {"POST /v1/cells"}
-
-
 def _undeclarable(response: Any) -> bool:
     if response.status_code != 422:
         return False
@@ -102,7 +97,5 @@ def test_api_conforms(case: Any) -> None:
     if _undeclarable(response):
         excluded.append(schemathesis.checks.positive_data_acceptance)
     if response.status_code == 413:  # too large *is* a rejection (not in the check's list)
-        excluded.append(schemathesis.checks.negative_data_rejection)
-    if case.operation.label in _LAX_NUMBERS:
         excluded.append(schemathesis.checks.negative_data_rejection)
     case.validate_response(response, excluded_checks=excluded)

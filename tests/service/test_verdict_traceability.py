@@ -63,6 +63,9 @@ def test_a_measured_inspection_is_accepted_with_its_criteria_and_defaults(client
     # the twin records in its own cell: a named cell is refused, not silently ignored
     r = client.post("/v1/jobs", json={**body, "cell_id": "c" * 32})
     assert r.status_code == 422 and "cell_id" in r.text, r.text
+    # a boolean where a number is declared (pydantic's lax mode would read it as 0)
+    r = client.post("/v1/jobs", json={**body, "seed": False})
+    assert r.status_code == 422 and "seed" in r.json()["detail"], r.text
 
 
 def test_the_input_hashes_name_the_inspection_not_the_serial() -> None:
