@@ -27,7 +27,7 @@ from dataclasses import replace
 import numpy as np
 from scipy import ndimage
 
-from thermal.defects import DefectMap, DefectRegion
+from thermal.defects import DefectMap, region_of
 
 __all__ = ["with_wall_losses"]
 
@@ -70,16 +70,11 @@ def with_wall_losses(
             join = _joins(found, touched, walls)
             out[comp] = join if join else out[comp]
         elif int(comp.sum()) >= min_pixels:
-            regions.append(_region(comp))
+            regions.append(region_of(comp))
             out[comp] = len(regions)
     if np.array_equal(out, found.labels):
         return found
     for k, region in enumerate(regions):  # a joined region's size and centroid anew
         if int((out == k + 1).sum()) != region.pixels:
-            regions[k] = _region(out == k + 1)
+            regions[k] = region_of(out == k + 1)
     return replace(found, defects=out > 0, labels=out, regions=tuple(regions))
-
-
-def _region(region: np.ndarray) -> DefectRegion:
-    ys, xs = np.nonzero(region)
-    return DefectRegion(int(xs.size), (float(xs.mean()), float(ys.mean())), None)

@@ -251,12 +251,14 @@ def _sized(
     return out
 
 
+def region_of(mask: np.ndarray) -> DefectRegion:
+    """The region of the pixels set in ``mask`` (h, w) bool: its size and centroid (x, y) px."""
+    ys, xs = np.nonzero(mask)
+    return DefectRegion(int(xs.size), (float(xs.mean()), float(ys.mean())), None)
+
+
 def _regions(labels: np.ndarray) -> tuple[DefectRegion, ...]:
-    out = []
-    for i in range(int(labels.max())):
-        ys, xs = np.nonzero(labels == i + 1)
-        out.append(DefectRegion(int(xs.size), (float(xs.mean()), float(ys.mean())), None))
-    return tuple(out)
+    return tuple(region_of(labels == i + 1) for i in range(int(labels.max())))
 
 
 def detect_defects(
